@@ -67,7 +67,7 @@ def bench_render(scene, seconds=2.0) -> tuple[float, float]:
     return single, n / (clock() - t)
 
 
-def bench_batched(episodes, workers: int = 2, num_envs: int = 16, steps: int = 300) -> float:
+def bench_batched(episodes, workers: int = 2, num_envs: int = 16, steps: int = 1500) -> float:
     """Wall-clock env-steps/s of ``ProcessBatchedEnv`` (one worker process per core)."""
     from huma.sim.vector import ProcessBatchedEnv
 
@@ -85,9 +85,16 @@ def bench_batched(episodes, workers: int = 2, num_envs: int = 16, steps: int = 3
         env.close()
 
 
-def bench_reset(scene, episodes) -> float:
+def bench_reset(scene, episodes, cached_paths: bool) -> float:
+    """Median ms of a reset; ``cached_paths=False`` plans every human path again (a new episode)."""
+    if cached_paths:
+        for k, ep in enumerate(episodes):
+            World(scene, ep, WorldConfig(), seed=k)
     times = []
     for k, ep in enumerate(episodes):
+        if not cached_paths:
+            for key in [key for key in scene._fields if key[0] == "path"]:
+                del scene._fields[key]
         t = time.process_time()
         World(scene, ep, WorldConfig(), seed=k).observe()
         times.append(time.process_time() - t)
@@ -98,7 +105,8 @@ def main() -> None:
     scene = load_scene(SCENE_ID)
     episodes = episodes_with_six(scene)
     bench_step(scene, episodes, seconds=0.5)  # JIT warm-up
-    reset_ms = bench_reset(scene, episodes)
+    reset_ms = bench_reset(scene, episodes, cached_paths=False)
+    repeat_ms = bench_reset(scene, episodes, cached_paths=True)
     step_rate = bench_step(scene, episodes)
     single, batch = bench_render(scene)
     batched = bench_batched(episodes)
@@ -106,7 +114,8 @@ def main() -> None:
     print(f"env step batched, 16 envs over 2 processes (wall):{batched:8.0f} steps/s   target 6000  ratio {batched / 6000:.2f}")
     print(f"depth render, one frame per call:                   {single:8.0f} frames/s  target 10000 ratio {single / 10000:.2f}")
     print(f"depth render, batch of 32 (prange, wall clock):     {batch:8.0f} frames/s")
-    print(f"reset (median, warm scene cache):                   {reset_ms:8.1f} ms        target <= 50")
+    print(f"reset (median, new episode, scene loaded):          {reset_ms:8.1f} ms        target <= 50")
+    print(f"reset (median, repeated episode, paths cached):     {repeat_ms:8.1f} ms")
 
 
 if __name__ == "__main__":

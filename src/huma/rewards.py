@@ -45,7 +45,7 @@ def social_reward(
         gate = geodesic_after > cfg.social_gate_goal_distance
         terms["proximity"] = -cfg.proximity * float(np.exp(-near / 2.0).sum()) if gate else 0.0
         traj = 0.0
-        if gate:
+        if gate and _any_corner_within(future_paths, robot_xy, r2, first=0):
             for path in future_paths:
                 hits = np.nonzero(((path[:5] - robot_xy) ** 2).sum(axis=1) < r2)[0]
                 if len(hits):
@@ -54,9 +54,21 @@ def social_reward(
     else:  # the paper's formula
         terms["proximity"] = -cfg.proximity * float(np.exp(-near).sum())
         traj = 0.0
-        for path in future_paths:
+        for path in future_paths if _any_corner_within(future_paths, robot_xy, r2, first=1) else ():
             future = path[1:]  # k = t+1 .. t+H
             close = ((future - robot_xy) ** 2).sum(axis=1) < r2
             traj -= cfg.trajectory * float((close / (np.arange(len(future)) + 2.0)).sum())
         terms["trajectory"] = traj
     return float(sum(terms.values())), terms
+
+
+def _any_corner_within(future_paths: list[np.ndarray], robot_xy: np.ndarray, r2: float, first: int) -> bool:
+    """Whether any human's path corner ``first``..4 lies within ``sqrt(r2)`` of the robot.
+
+    One vectorised test over all humans; the per-human scan above runs only when it passes
+    (rarely: the radius is 0.05 m), which keeps the reward cheap on every other step.
+    """
+    corners = [p[first:5] for p in future_paths]
+    if not corners:
+        return False
+    return bool((((np.concatenate(corners) - robot_xy) ** 2).sum(axis=1) < r2).any())

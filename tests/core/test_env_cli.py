@@ -1,4 +1,5 @@
 import json
+import os
 
 import gymnasium as gym
 import numpy as np
@@ -122,6 +123,23 @@ def test_process_batched_env_matches_in_process(map_episodes):
             ob, rb, db, _ = remote.step(acts)
             assert all(np.array_equal(oa[k], ob[k]) for k in oa)
             assert np.array_equal(ra, rb) and np.array_equal(da, db)
+    finally:
+        remote.close()
+    assert not os.path.exists(remote._dir)  # the shared-memory arrays are gone
+
+
+def test_process_batched_env_reports_a_dead_worker(map_episodes):
+    from huma.bench.sets import load_episode_set
+    from huma.sim.vector import ProcessBatchedEnv
+
+    eps = load_episode_set(str(map_episodes))
+    remote = ProcessBatchedEnv(2, eps, WorldConfig(camera=DepthCamera(16, 16)), workers=2)
+    try:
+        remote.reset()
+        remote.procs[0].kill()
+        remote.procs[0].join(timeout=5)
+        with pytest.raises(RuntimeError, match="worker 1 died"):
+            remote.step(np.array([1, 1]))
     finally:
         remote.close()
 

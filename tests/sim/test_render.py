@@ -79,3 +79,31 @@ def test_batch_matches_single(room):
     for k in range(3):
         single, _, _ = render(room, CAM, *poses[k], humans[k, : counts[k]])
         assert np.array_equal(batch[k], single)
+
+
+def test_free_skip_is_distance_to_another_height():
+    scene = box_room(width_m=2.0, depth_m=2.0)  # 40x40 cells, walls 2 cells thick
+    scene.height[10:20, 10:30] = 0.75  # a 10x20-cell table
+    skip = scene.free_skip
+    assert skip[0, 0] == 1  # the map border counts as another height
+    assert skip[15, 20] == 5  # table centre: its edge rows 10 and 19 are 5 cells away...
+    assert skip[10, 20] == 1 and skip[9, 20] == 1  # ...and both sides of the edge are 1 away
+    assert skip[30, 20] == 8  # free cell: the nearest obstacle is the wall in rows 38-39
+
+
+def test_jumping_uniform_squares_matches_the_cell_by_cell_walk():
+    # furniture blocks, a shelf, people: jumping across uniform squares must not change a pixel
+    scene = box_room(width_m=10.0)
+    scene.height[40:80, 80:100] = 0.75
+    scene.height[20:30, 120:180] = 0.45
+    scene.height[90:100, 140:150] = 1.9
+    humans = np.array([[3.0, 3.4], [6.0, 2.0]])
+    walked = box_room(width_m=10.0)
+    walked.height[:] = scene.height
+    walked.__dict__["free_skip"] = np.ones_like(scene.free_skip)  # skip 1: never jump
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        x, y, yaw = rng.uniform(0.5, 9.5), rng.uniform(0.5, 5.5), rng.uniform(-np.pi, np.pi)
+        fast, slow = render(scene, CAM, x, y, yaw, humans), render(walked, CAM, x, y, yaw, humans)
+        for a, b in zip(fast, slow):
+            assert np.array_equal(a, b)

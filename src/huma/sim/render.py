@@ -7,6 +7,10 @@ pixels of a column are always one contiguous band: the floor and obstacles resol
 bottom, the ceiling from the top. Depth is z-depth along the optical axis (the ray parameter has a
 forward component of 1), as Habitat's depth sensor reports, clipped to ``max_depth``.
 
+Rays jump across squares of uniform height (``Scene.free_skip``): across free space nothing can
+be hit, and across one block of furniture only its top face and the ceiling can, so a single
+surface event covers the whole span. This is exact, and it is what makes furnished rooms fast.
+
 The camera follows Falcon's depth sensor: pinhole, 90° HFOV, 1.25 m above the floor, zero pitch,
 range 0–10 m. A per-pixel surface id feeds the flat-shaded RGB image.
 """
@@ -83,11 +87,11 @@ def ray_circle(px, py, dx, dy, cx, cy, r):
 @njit(cache=True, inline="always")
 def _resolve(depth, label, shade, col, r, t, lab, sh):
     depth[col, r] = t  # buffers are column-major (W, H): a column is contiguous in memory
-    label[col, r] = lab
-    shade[col, r] = sh
+    if label is not None:  # depth-only renders pass None: numba prunes this at compile time
+        label[col, r] = lab
+        shade[col, r] = sh
 
-
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _surface_event(depth, label, shade, col, rows_up, cam_h, ceil_h, top, bot, t_side, t_exit, h, lab, sh, max_depth):
     """Resolve the band [top, bot] of column ``col`` for a surface met at ``t_side``.
 
@@ -124,7 +128,6 @@ def _surface_event(depth, label, shade, col, rows_up, cam_h, ceil_h, top, bot, t
             bot -= 1
     return top, bot
 
-
 @njit(cache=True)
 def _render_into(
     depth, label, shade, height, skip, res, ox, oy, ceil_h, x, y, yaw, cam_h, max_depth,
@@ -137,12 +140,20 @@ def _render_into(
     n_h = humans.shape[0]
     h_enter = np.empty(n_h)
     h_exit = np.empty(n_h)
+    # a ray's forward coordinate is its parameter t >= 0, so a person wholly behind the image
+    # plane (or beyond the range) is never hit: skip them once per frame, not once per column
+    visible = np.empty(n_h, np.uint8)
+    for k in range(n_h):
+        ahead = (humans[k, 0] - x) * fx + (humans[k, 1] - y) * fy
+        visible[k] = 1 if -human_r < ahead < max_depth + human_r else 0
     for c in range(cols_right.shape[0]):
         dx = fx + cols_right[c] * rx
         dy = fy + cols_right[c] * ry
         # human cylinders along this ray: |p + t d - h|^2 = r^2
         n_hit = 0
         for k in range(n_h):
+            if visible[k] == 0:
+                continue
             t0, t1 = ray_circle(x, y, dx, dy, humans[k, 0], humans[k, 1], human_r)
             if t1 <= 0.0:
                 continue
@@ -184,20 +195,28 @@ def _render_into(
                 next_h += 1
             if t_enter >= max_depth:
                 break
-            if i < 0 or j < 0 or i >= rows or j >= cols:
-                h = ceil_h + 1.0  # outside the map: a wall
-            else:
-                h = height[i, j]
-            if h <= 0.0 and skip[i, j] >= 3:
-                # empty space: every cell within skip-1 of this one is free, so jump to where
-                # the ray leaves that square and restart the DDA there (exact: no surface inside)
-                k = skip[i, j] - 1
+            inside = 0 <= i < rows and 0 <= j < cols
+            h = height[i, j] if inside else ceil_h + 1.0  # outside the map: a wall
+            k = skip[i, j] - 1 if inside else 0
+            if k >= 1:
+                # every cell within k of this one has this cell's height (free space, or one
+                # block of furniture): jump to where the ray leaves that square, then restart
+                # the DDA there. Exact: inside a uniform block only the top face and the
+                # ceiling can resolve pixels, and one event over [t_enter, t_jump] does both.
                 bx = ox + ((j + k + 1) if dx > 0 else (j - k)) * res
                 by = oy + ((i + k + 1) if dy > 0 else (i - k)) * res
                 tx = (bx - x) / dx if abs(dx) > 1e-12 else 1e30
                 ty = (by - y) / dy if abs(dy) > 1e-12 else 1e30
                 t_jump = min(tx, ty) - 1e-7
+                if next_h < n_hit and h_enter[next_h] < t_jump:
+                    t_jump = h_enter[next_h]  # a person inside the span: never draw past them
                 if t_jump > t_exit:
+                    if h > 0.0:
+                        top, bot = _surface_event(
+                            depth, label, shade, c, rows_up, cam_h, ceil_h, top, bot,
+                            t_enter, t_jump, h, 2 if h >= WALL_MIN_HEIGHT else 3, 0.8 if face_x else 1.0,
+                            max_depth,
+                        )
                     t_enter = t_jump
                     gx = (x + t_enter * dx - ox) / res
                     gy = (y + t_enter * dy - oy) / res
@@ -213,7 +232,7 @@ def _render_into(
                     depth, label, shade, c, rows_up, cam_h, ceil_h, top, bot,
                     t_enter, t_exit, h, lab, sh, max_depth,
                 )
-                if i < 0 or j < 0 or i >= rows or j >= cols:
+                if not inside:
                     break
             if t_max_x < t_max_y:
                 t_enter = t_max_x
@@ -240,6 +259,24 @@ def _render_into(
         for r in range(top, bot + 1):
             _resolve(depth, label, shade, c, r, max_depth, 6, 1.0)
 
+@njit(cache=True, parallel=True)
+def _render_depth_batch(depth, height, skip, res, ox, oy, ceil_h, poses, cam_h, max_depth,
+                        cols_right, rows_up, humans, counts, human_r, human_h):
+    for b in prange(poses.shape[0]):
+        _render_into(
+            depth[b], None, None, height, skip, res, ox, oy, ceil_h, poses[b, 0], poses[b, 1], poses[b, 2],
+            cam_h, max_depth, cols_right, rows_up, humans[b, : counts[b]], human_r, human_h,
+        )
+
+
+def _frame(kernel, depth, label, shade, scene, camera, x, y, yaw, humans_xy, human_radius, human_height):
+    humans = np.ascontiguousarray(np.asarray(humans_xy, dtype=np.float64).reshape(-1, 2))
+    kernel(
+        depth, label, shade, scene.height, scene.free_skip, scene.resolution, scene.origin[0], scene.origin[1],
+        scene.ceiling_height, float(x), float(y), float(yaw), camera.height_m, camera.max_depth,
+        camera.column_slopes, camera.row_slopes, humans, human_radius, human_height,
+    )
+
 
 def render(scene, camera: DepthCamera, x: float, y: float, yaw: float,
            humans_xy: np.ndarray, human_radius: float = 0.3, human_height: float = 1.7):
@@ -247,28 +284,16 @@ def render(scene, camera: DepthCamera, x: float, y: float, yaw: float,
     depth = np.empty((camera.width, camera.height), dtype=np.float32)
     label = np.empty((camera.width, camera.height), dtype=np.uint8)
     shade = np.empty((camera.width, camera.height), dtype=np.float32)
-    humans = np.ascontiguousarray(np.asarray(humans_xy, dtype=np.float64).reshape(-1, 2))
-    _render_into(
-        depth, label, shade, scene.height, scene.free_skip, scene.resolution, scene.origin[0], scene.origin[1],
-        scene.ceiling_height, float(x), float(y), float(yaw), camera.height_m, camera.max_depth,
-        camera.column_slopes, camera.row_slopes, humans, human_radius, human_height,
-    )
+    _frame(_render_into, depth, label, shade, scene, camera, x, y, yaw, humans_xy, human_radius, human_height)
     return depth.T, label.T, shade.T
 
 
 def render_depth(scene, camera: DepthCamera, x, y, yaw, humans_xy, human_radius=0.3, human_height=1.7):
     """Depth in metres, float32 (H, W): the contract every scene backend provides."""
-    return render(scene, camera, x, y, yaw, humans_xy, human_radius, human_height)[0]
-
-
-@njit(cache=True, parallel=True)
-def _render_batch(depth, label, shade, height, skip, res, ox, oy, ceil_h, poses, cam_h, max_depth,
-                  cols_right, rows_up, humans, counts, human_r, human_h):
-    for b in prange(poses.shape[0]):
-        _render_into(
-            depth[b], label[b], shade[b], height, skip, res, ox, oy, ceil_h, poses[b, 0], poses[b, 1], poses[b, 2],
-            cam_h, max_depth, cols_right, rows_up, humans[b, : counts[b]], human_r, human_h,
-        )
+    depth = np.empty((camera.width, camera.height), dtype=np.float32)
+    _frame(_render_into, depth, None, None, scene, camera, x, y, yaw, humans_xy,
+           human_radius, human_height)
+    return depth.T
 
 
 def render_depth_batch(scene, camera: DepthCamera, poses: np.ndarray, humans: np.ndarray, counts: np.ndarray,
@@ -276,10 +301,9 @@ def render_depth_batch(scene, camera: DepthCamera, poses: np.ndarray, humans: np
     """Depth for B poses in one scene (numba ``prange`` over cores): (B, H, W) metres."""
     b = len(poses)
     depth = np.empty((b, camera.width, camera.height), dtype=np.float32)
-    label = np.empty((b, camera.width, camera.height), dtype=np.uint8)
-    shade = np.empty((b, camera.width, camera.height), dtype=np.float32)
-    _render_batch(
-        depth, label, shade, scene.height, scene.free_skip, scene.resolution, scene.origin[0], scene.origin[1],
+    _render_depth_batch(
+        depth, scene.height,
+        scene.free_skip, scene.resolution, scene.origin[0], scene.origin[1],
         scene.ceiling_height, np.ascontiguousarray(poses, dtype=np.float64), camera.height_m, camera.max_depth,
         camera.column_slopes, camera.row_slopes, np.ascontiguousarray(humans, dtype=np.float64),
         np.asarray(counts, dtype=np.int64), human_radius, human_height,

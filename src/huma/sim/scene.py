@@ -95,9 +95,20 @@ class Scene:
 
     @cached_property
     def free_skip(self) -> np.ndarray:
-        """Chessboard distance (cells) from each cell to the nearest obstacle: rays skip free space."""
-        padded = np.pad(self.height <= 0.0, 1, constant_values=False)  # the map border blocks too
-        return ndimage.distance_transform_cdt(padded, metric="chessboard")[1:-1, 1:-1].astype(np.int32)
+        """Chessboard distance (cells) from each cell to the nearest cell of another height.
+
+        For free cells that is the distance to the nearest obstacle; inside furniture, to the
+        block's edge. The renderer's rays jump across such uniform squares (the map border
+        counts as another height).
+        """
+        padded = np.pad(self.height, 1, constant_values=-1.0)
+        core = padded[1:-1, 1:-1]
+        edge = np.zeros(core.shape, dtype=bool)
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                if di or dj:
+                    edge |= padded[1 + di : padded.shape[0] - 1 + di, 1 + dj : padded.shape[1] - 1 + dj] != core
+        return (ndimage.distance_transform_cdt(~edge, metric="chessboard") + 1).astype(np.int32)
 
     @cached_property
     def navigable_area(self) -> float:
@@ -130,9 +141,25 @@ class Scene:
         )
 
     def shortest_path(self, a_xy, b_xy, mask: np.ndarray | None = None) -> np.ndarray:
-        """Path corners from ``a_xy`` to ``b_xy`` over ``mask`` (default: the navigable area)."""
+        """Path corners from ``a_xy`` to ``b_xy`` over ``mask`` (default: the navigable area).
+
+        Cached on the scene's own masks (read-only arrays, up to 4,096 paths): every reset of an episode plans
+        the same human paths again, and the grid A* is most of a reset's time.
+        """
         mask = self.navigable if mask is None else mask
-        return geodesic.grid_path(mask, self.resolution, self.origin, np.asarray(a_xy), np.asarray(b_xy))
+        a, b = np.asarray(a_xy, dtype=float), np.asarray(b_xy, dtype=float)
+        if mask is not self.navigable and mask is not self.human_navigable:  # a caller's own mask
+            return geodesic.grid_path(mask, self.resolution, self.origin, a, b)
+        key = ("path", id(mask), a[0], a[1], b[0], b[1])
+        if key not in self._fields:
+            paths = [k for k in self._fields if k[0] == "path"]
+            if len(paths) >= 4096:
+                for k in paths:
+                    del self._fields[k]
+            path = geodesic.grid_path(mask, self.resolution, self.origin, a, b)
+            path.flags.writeable = False
+            self._fields[key] = path
+        return self._fields[key]
 
     def sample_navigable(self, rng: np.random.Generator, mask: np.ndarray | None = None) -> np.ndarray:
         """A uniformly random point inside a random navigable cell."""

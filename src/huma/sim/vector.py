@@ -7,15 +7,23 @@ finished episode's metrics in ``infos[i]["episode"]``.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from huma.config import WorldConfig
-from huma.sim.env import SocialNavEnv
+from huma.sim.env import SocialNavEnv, observation_space
 from huma.sim.episodes import Episode
 
 
-def stack(observations: list[dict]) -> dict:
-    return {k: np.stack([o[k] for o in observations]) for k in observations[0]}
+def stack(observations: list[dict], out: dict | None = None, rows=None) -> dict:
+    """Stack per-env observations; with ``out``, write them into ``out[k][rows]`` instead."""
+    if out is None:
+        return {k: np.stack([o[k] for o in observations]) for k in observations[0]}
+    for k, target in out.items():
+        for row, o in zip(rows, observations):
+            target[row] = o[k]
+    return out
 
 
 class BatchedEnv:
@@ -38,11 +46,12 @@ class BatchedEnv:
         self.cursor[i] += self.stride
         return obs, info
 
-    def reset(self):
+    def reset(self, out: dict | None = None, rows=None):
         pairs = [self._reset_one(i) for i in range(self.num_envs)]
-        return stack([p[0] for p in pairs]), [p[1] for p in pairs]
+        return stack([p[0] for p in pairs], out, rows), [p[1] for p in pairs]
 
-    def step(self, actions):
+    def step(self, actions, out: dict | None = None, rows=None):
+        """Step every env; ``out``/``rows``: write observations into those arrays (shared memory)."""
         obs_list, rewards, dones, infos = [], np.zeros(self.num_envs, np.float32), np.zeros(self.num_envs, bool), []
         for i, env in enumerate(self.envs):
             obs, r, term, trunc, info = env.step(int(actions[i]))
@@ -55,88 +64,132 @@ class BatchedEnv:
                 info["terminal_truncated"] = bool(trunc)
             obs_list.append(obs)
             infos.append(info)
-        return stack(obs_list), rewards, dones, infos
+        return stack(obs_list, out, rows), rewards, dones, infos
 
 
-def _worker_loop(conn, num_envs, episodes, config, seed, offset, workers, total, privileged_state):
-    import os
-
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    env = BatchedEnv(num_envs, episodes, config, seed=seed, privileged_state=privileged_state)
-    env.cursor = [offset + k * workers for k in range(num_envs)]  # global env ids offset + k*workers
+def _slice_env(episodes, config, seed, offset, workers, total, privileged_state) -> BatchedEnv:
+    """The envs offset, offset + W, ... of a ``total``-env batch, as their own ``BatchedEnv``."""
+    num = len(range(offset, total, workers))
+    env = BatchedEnv(num, episodes, config, seed=seed, privileged_state=privileged_state)
+    env.cursor = [offset + k * workers for k in range(num)]  # global env ids offset + k*workers
     env.stride = total
+    return env
+
+
+def _pin_to_core(index: int) -> None:
+    """Bind this process to one allowed core (Linux); a process that migrates loses its caches."""
+    if hasattr(os, "sched_getaffinity"):
+        cores = sorted(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cores[index % len(cores)]})
+
+
+def _worker_loop(conn, episodes, config, seed, offset, workers, total, privileged_state, shared_spec):
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    _pin_to_core(offset)
+    env = _slice_env(episodes, config, seed, offset, workers, total, privileged_state)
+    rows = range(offset, total, workers)
+    shared = {k: np.asarray(np.memmap(path, dtype=dtype, mode="r+", shape=shape))
+              for k, (path, shape, dtype) in shared_spec.items()}
     while True:
         cmd, data = conn.recv()
-        if cmd == "reset":
-            conn.send(env.reset())
-        elif cmd == "step":
-            conn.send(env.step(data))
-        else:
+        if cmd == "close":
             conn.close()
             return
+        if cmd == "reset":
+            _, *rest = env.reset(shared, rows)
+        else:
+            _, *rest = env.step(data, shared, rows)
+        conn.send(rest)  # rewards, dones and infos; the observations are already in shared memory
 
 
 class ProcessBatchedEnv:
-    """``BatchedEnv`` split over worker processes (one per core): the same interface and data.
+    """``BatchedEnv`` split over ``workers`` cores: the same interface and the same data.
 
-    Worker w owns envs w, w + W, w + 2W, ...; observations are gathered back in env order.
+    Slice w holds envs w, w + W, w + 2W, ... The calling process steps slice 0 itself while
+    W − 1 worker processes step the others, so no core waits idle for the results. Workers
+    write their observations straight into shared-memory arrays (one per observation key), so
+    only actions, rewards, dones and infos cross the pipes. Each call returns fresh arrays.
     """
 
     def __init__(self, num_envs: int, episodes: list[Episode], config: WorldConfig | None = None, seed: int = 0,
                  workers: int = 2, privileged_state: bool = False):
         import multiprocessing as mp
+        import tempfile
 
         if not 1 <= workers <= num_envs:
             raise ValueError(f"workers must be in 1..num_envs ({num_envs}), got {workers}")
         self.num_envs, self.workers = num_envs, workers
-        ctx = mp.get_context("spawn")
-        self.pipes, self.procs = [], []
+        self.procs, self.pipes = [], []
         self.slices = [list(range(w, num_envs, workers)) for w in range(workers)]
-        for w, idx in enumerate(self.slices):
+        self._dir = tempfile.mkdtemp(prefix="huma-obs-", dir="/dev/shm" if os.path.isdir("/dev/shm") else None)
+        spec, self.shared = {}, {}
+        for k, box in observation_space(config or WorldConfig()).spaces.items():
+            path, shape = os.path.join(self._dir, k), (num_envs,) + box.shape
+            self.shared[k] = np.asarray(np.memmap(path, dtype=box.dtype, mode="w+", shape=shape))
+            spec[k] = (path, shape, box.dtype.str)
+        ctx = mp.get_context("spawn")
+        for w in range(1, workers):
             parent, child = ctx.Pipe()
             p = ctx.Process(target=_worker_loop, daemon=True,
-                            args=(child, len(idx), episodes, config, seed, w, workers, num_envs, privileged_state))
+                            args=(child, episodes, config, seed, w, workers, num_envs, privileged_state, spec))
             p.start()
             self.pipes.append(parent)
             self.procs.append(p)
+        self.local = _slice_env(episodes, config, seed, 0, workers, num_envs, privileged_state)
 
-    def _gather(self, parts):
-        obs = {k: np.empty((self.num_envs,) + parts[0][0][k].shape[1:], parts[0][0][k].dtype) for k in parts[0][0]}
+    def _run(self, cmd: str, actions=None):
+        for w, (pipe, idx) in enumerate(zip(self.pipes, self.slices[1:]), start=1):
+            try:
+                pipe.send((cmd, None if actions is None else actions[idx]))
+            except OSError as exc:  # BrokenPipeError, ConnectionResetError
+                raise self._died(w) from exc
+        rows = self.slices[0]
+        if actions is None:
+            _, *local = self.local.reset(self.shared, rows)
+        else:
+            _, *local = self.local.step(actions[rows], self.shared, rows)
+        parts = [local]
+        for w, pipe in enumerate(self.pipes, start=1):
+            try:
+                parts.append(pipe.recv())
+            except (EOFError, OSError) as exc:
+                raise self._died(w) from exc
         infos = [None] * self.num_envs
         for idx, part in zip(self.slices, parts):
-            for k in obs:
-                obs[k][idx] = part[0][k]
             for j, i in enumerate(idx):
                 infos[i] = part[-1][j]
-        return obs, infos
+        return {k: v.copy() for k, v in self.shared.items()}, parts, infos
+
+    def _died(self, w: int) -> RuntimeError:
+        proc = self.procs[w - 1]
+        proc.join(timeout=1)
+        return RuntimeError(f"ProcessBatchedEnv worker {w} died (exit code {proc.exitcode})")
 
     def reset(self):
-        for pipe in self.pipes:
-            pipe.send(("reset", None))
-        return self._gather([pipe.recv() for pipe in self.pipes])
+        obs, _, infos = self._run("reset")
+        return obs, infos
 
     def step(self, actions):
-        actions = np.asarray(actions)
-        for pipe, idx in zip(self.pipes, self.slices):
-            pipe.send(("step", actions[idx]))
-        parts = [pipe.recv() for pipe in self.pipes]
-        obs, infos = self._gather(parts)
+        obs, parts, infos = self._run("step", np.asarray(actions))
         rewards = np.empty(self.num_envs, np.float32)
         dones = np.empty(self.num_envs, bool)
-        for idx, part in zip(self.slices, parts):
-            rewards[idx] = part[1]
-            dones[idx] = part[2]
+        for idx, (r, d, _) in zip(self.slices, parts):
+            rewards[idx] = r
+            dones[idx] = d
         return obs, rewards, dones, infos
 
     def close(self) -> None:
+        import shutil
+
         for pipe, proc in zip(self.pipes, self.procs):
             try:
                 pipe.send(("close", None))
             except (BrokenPipeError, OSError):
                 pass
             proc.join(timeout=5)
+        self.procs, self.pipes, self.shared = [], [], {}
+        shutil.rmtree(self._dir, ignore_errors=True)
 
     def __del__(self):
-        if getattr(self, "procs", None):
+        if getattr(self, "_dir", None) and os.path.isdir(self._dir):
             self.close()
-            self.procs = []

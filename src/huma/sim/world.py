@@ -25,7 +25,7 @@ from huma.rewards import social_reward
 from huma.sim import geodesic
 from huma.sim.crowd import make_crowd
 from huma.sim.episodes import Episode, wrap_angle
-from huma.sim.render import render, shade_rgb
+from huma.sim.render import render, render_depth, shade_rgb
 from huma.sim.scene import Scene
 
 FUTURE_HUMANS, FUTURE_POINTS, FUTURE_PAD = 6, 5, -100.0
@@ -217,8 +217,10 @@ class World:
         own = getattr(self.scene, "render", None)  # mesh scenes ray-cast their own triangles
         if own is not None:
             depth, label, shade = own(*args)
-        else:
+        elif want_rgb:
             depth, label, shade = render(self.scene, *args)
+        else:
+            return render_depth(self.scene, *args), None  # one buffer per pixel instead of three
         return depth, (shade_rgb(depth, label, shade, cfg.camera.max_depth) if want_rgb else None)
 
     def observe(self) -> dict:
