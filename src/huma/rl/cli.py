@@ -44,6 +44,8 @@ def _add_common(p: argparse.ArgumentParser, algorithm: str) -> None:
                    help="'sim': huma's simulator; 'toy': a trivial point-goal env for smoke tests")
     p.add_argument("--episodes", default="train", help="episode set name or file for --env sim")
     p.add_argument("--crowd", default="falcon", help="crowd preset for --env sim")
+    p.add_argument("--humans", type=int, default=None,
+                   help="override every episode's human count for --env sim (0: navigation only)")
     p.add_argument("--step-preset", default="classic", help="step-size preset for --env sim (classic|falcon)")
     p.add_argument("--num-envs", type=int, default=16, help="envs per process")
     p.add_argument("--total-steps", type=int, default=TrainConfig.total_steps, help="env steps over all processes")
@@ -139,7 +141,7 @@ def config_from_args(args: argparse.Namespace, algorithm: str) -> TrainConfig:
     overrides = {k: v for k, v in vars(args).items() if k.startswith(("ppo_", "bc_")) and v is not None}
     episodes = "toy" if args.env == "toy" else args.episodes
     cfg = TrainConfig(algorithm=algorithm, net=args.config, episodes=episodes, crowd=args.crowd,
-                      step_preset=args.step_preset, num_envs=args.num_envs, total_steps=args.total_steps,
+                      humans=args.humans, step_preset=args.step_preset, num_envs=args.num_envs, total_steps=args.total_steps,
                       seed=args.seed, checkpoint_interval=args.checkpoint_interval, sync_frac=args.sync_frac,
                       init_from=args.init_from, reset_critic=args.reset_critic, aux=aux)
     cfg = with_overrides(cfg, **overrides)
@@ -158,7 +160,8 @@ def make_envs(args: argparse.Namespace, cfg: TrainConfig, rank: int):
     from huma.rl.simenv import make_sim_envs
 
     return make_sim_envs(args.episodes, cfg.num_envs, seed=cfg.seed + 1000 * rank, crowd=args.crowd,
-                         step_preset=args.step_preset, expert=args.expert if cfg.algorithm == "bc" else None)
+                         step_preset=args.step_preset, expert=args.expert if cfg.algorithm == "bc" else None,
+                         humans=cfg.humans)
 
 
 def run_train(args: argparse.Namespace) -> int:

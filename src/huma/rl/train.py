@@ -68,6 +68,8 @@ class TrainConfig:
     episodes: str = "train"
     """Episode set the simulator env draws from (recorded; the env is built by the caller)."""
     crowd: str = "falcon"
+    humans: int | None = None
+    """Override every episode's human count (None: as stored); 0 trains pure point-goal navigation."""
     step_preset: str = "classic"
     """Step sizes the policy is trained under (docs/rl.md, the Falcon step-size ambiguity)."""
     num_envs: int = 8
