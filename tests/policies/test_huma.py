@@ -27,6 +27,7 @@ class FakeReasoner(Reasoner):
 
     def reason(self, obs, info=None):
         self.calls += 1
+        self.last_obs = obs
         if self.error:
             raise self.error
         return ReasonerResult(parse_plan(self.text, 8), self.text, self.latency_s, 0, 0, None, self.name)
@@ -199,3 +200,26 @@ def test_caption_and_overlay_for_videos():
     drive(p, [0.5])
     assert "control VLM" in p.caption() and "PSC_W 0.00" in p.caption()
     assert p.overlay().shape == (16, 16, 3)  # the fused image of the request's 16x16 depth
+
+
+def test_the_reasoner_is_told_the_last_executed_action():
+    reasoner = FakeReasoner(format_plan([L] * 8))
+    p = hybrid(reasoner)
+    drive(p, [5.0] * 5)  # RL drives forward while compliant
+    drive(p, [0.4] * 2)  # PSC_W drops below 0.8: the reasoner is asked
+    assert reasoner.calls == 1 and reasoner.last_obs["last_action"] == int(F)
+    p.reset({})
+    assert p.last_action is None
+
+
+def test_teacher_breaks_near_ties_by_keeping_its_last_action():
+    from huma.policies.teacher import choose_sequence
+
+    first = np.array([int(R), int(F), int(L), int(P), int(L)])  # row 0: the greedy sequence
+    costs = np.array([1.00, 1.03, 1.02, 1.50, 1.01])
+    assert choose_sequence(costs, first, L, 0.05) == 4  # LEFT is a near-tie: keep it, cheapest LEFT row
+    assert choose_sequence(costs, first, P, 0.05) == 0  # PAUSE is not: the greedy path-follower
+    assert choose_sequence(costs, first, None, 0.0) == 0  # no slack: the plain argmin
+    costs = np.array([1.20, 1.03, 1.02, 1.50, 1.01])
+    assert choose_sequence(costs, first, None, 0.05) == 1  # greedy out of reach: FORWARD before LEFT
+    assert choose_sequence(costs, first, None, 0.001) == 4  # only the optimum is a tie

@@ -29,6 +29,16 @@ def test_side_words(angle, word):
     assert side_word(angle) == word
 
 
+def test_prompt_reports_the_last_action():
+    tel = telemetry_from_obs({**OBS, "last_action": int(Action.LEFT)})
+    assert tel.last_action is Action.LEFT
+    assert "Last action: [LEFT]." in build_prompt(tel, 8).user
+    assert "Last action: none." in build_prompt(telemetry_from_obs({**OBS, "last_action": -1}), 8).user
+    assert "Last action" not in build_prompt(tel, 8, path_line=False).user  # the paper's telemetry alone
+    with pytest.raises(ReasonerError, match="last_action"):
+        telemetry_from_obs({**OBS, "last_action": 17})
+
+
 def test_path_point_comes_from_the_observation_or_the_world():
     tel = telemetry_from_obs({**OBS, "path_point": [1.5, -0.25]})
     assert (tel.path_distance_m, tel.path_angle_rad) == pytest.approx((1.5, -0.25))

@@ -107,6 +107,7 @@ class HumaPolicy:
         self.call_seconds: list[float] = []
         self.errors: list[str] = []
         self.control = "rl"
+        self.last_action: Action | None = None
         self.last_request_obs: dict | None = None
 
     @property
@@ -130,6 +131,8 @@ class HumaPolicy:
     def _request(self, obs: dict, info: dict) -> None:
         """Ask the reasoner; on success the plan becomes pending for ceil(L/dt) steps (0 in freeze)."""
         self.calls += 1
+        # the reasoner's telemetry says what the robot did last (the teacher keeps it on near-ties)
+        obs = {**obs, "last_action": -1 if self.last_action is None else int(self.last_action)}
         self.last_request_obs = obs
         try:
             result = self.reasoner.reason(obs, info)
@@ -158,6 +161,7 @@ class HumaPolicy:
     def _emit(self, action: Action, control: str) -> Action:
         self.steps += 1
         self.control = control
+        self.last_action = action
         if control != "rl":
             self.vlm_steps += 1
             _sync_previous_action(self.fast, action)

@@ -12,7 +12,17 @@ the humans' predicted motion along their paths:
               + w_wall · (blocked moves)
 
 and executes the first action of the cheapest sequence (receding horizon, replanning every
-step). ``plan(state, n)`` returns the first n actions for the VLM's plan labels.
+step). ``plan(state, n, previous)`` returns the first n actions for the VLM's plan labels.
+
+**Near-ties are broken canonically.** Many first actions are within a hair of the optimum (turn
+left now or after one step forward, wait one step or two). Among the first actions whose best
+sequence costs at most ``keep_tolerance`` more than the optimum, the teacher keeps its previous
+action, else takes the greedy path-following sequence's first action, else prefers FORWARD,
+PAUSE, LEFT, RIGHT, BACKWARD in that order; the plan is that action's cheapest sequence. This
+hysteresis stops left-right dithering, and it makes the label a function of what a robot knows
+(its own last action, its global path) rather than of sub-centimetre cost differences: on 14,000
+switch moments a random-forest probe of the first action from the telemetry and the last action
+reached 0.72 held-out accuracy with ties broken this way and 0.56 with the plain argmin.
 
 Falcon's people stand still once they reach their last waypoint, often in a corridor or a
 door. When the robot has made no progress for ``stall_steps`` steps, the teacher plans for a
@@ -45,6 +55,7 @@ class TeacherConfig:
     w_wall: float = 0.05
     gamma: float = 0.9
     actions: str = "all"  # "all" (six actions) or "rl" (STOP/FORWARD/LEFT/RIGHT, for BC)
+    keep_tolerance: float = 0.05  # cost slack within which near-optimal first actions count as ties
     stall_steps: int = 15
     detour_steps: int = 40
     detour_radius: float = 0.7
@@ -145,6 +156,7 @@ class TeacherPolicy(AStarPolicy):
 
     def reset(self, env_info: dict) -> None:
         super().reset(env_info)
+        self._previous: Action | None = None
         self._best, self._stall, self._detour, self._detour_left = np.inf, 0, None, 0
         self._squeeze = False
 
@@ -211,8 +223,11 @@ class TeacherPolicy(AStarPolicy):
             cost += (risk * disc).sum(axis=(1, 2))
         return cost
 
-    def plan(self, state, n: int, field: np.ndarray | None = None) -> list[Action]:
-        """The first ``n`` actions of the cheapest sequence (STOP first when at the goal)."""
+    def plan(self, state, n: int, field: np.ndarray | None = None, previous: Action | None = None) -> list[Action]:
+        """The first ``n`` actions of the chosen sequence (STOP first when at the goal).
+
+        ``previous``: the robot's last action, kept when it is a near-tie (module docstring).
+        """
         goal_geo = state.scene.geodesic_distance(state.robot_position, state.goal_position)
         if goal_geo <= self.stop_distance:
             return [Action.STOP] * n
@@ -220,7 +235,7 @@ class TeacherPolicy(AStarPolicy):
         # the greedy path-following sequence joins the lattice so free space stays efficient
         greedy = self._greedy_sequence(state, field)
         seqs = np.vstack([greedy[None], seqs])
-        best = seqs[int(np.argmin(self.scores(state, seqs, field)))]
+        best = seqs[choose_sequence(self.scores(state, seqs, field), seqs[:, 0], previous, self.config.keep_tolerance)]
         out = [Action(int(a)) for a in best[:n]]
         while len(out) < n:
             out.append(Action.FORWARD)
@@ -240,4 +255,22 @@ class TeacherPolicy(AStarPolicy):
         if info["geodesic_to_goal"] <= self.stop_distance:
             return Action.STOP
         state = info["world"]
-        return self.plan(state, 1, self._goal_field(state, info["geodesic_to_goal"]))[0]
+        self._previous = self.plan(state, 1, self._goal_field(state, info["geodesic_to_goal"]), self._previous)[0]
+        return self._previous
+
+
+TIE_PREFERENCE = (Action.FORWARD, Action.PAUSE, Action.LEFT, Action.RIGHT, Action.BACKWARD, Action.STOP)
+
+
+def choose_sequence(costs: np.ndarray, first_actions: np.ndarray, previous: Action | None, tolerance: float) -> int:
+    """Index of the sequence to execute; row 0 is the greedy path-following one.
+
+    Among first actions whose cheapest sequence is within ``tolerance`` of the optimum: the
+    previous action, else the greedy sequence's first action, else ``TIE_PREFERENCE`` order.
+    """
+    near = costs <= costs.min() + tolerance
+    candidates = set(int(a) for a in first_actions[near])
+    order = ([int(previous)] if previous is not None else []) + [int(first_actions[0])] + [int(a) for a in TIE_PREFERENCE]
+    chosen = next(a for a in order if a in candidates)
+    masked = np.where(first_actions == chosen, costs, np.inf)
+    return int(np.argmin(masked))

@@ -78,7 +78,9 @@ class Telemetry:
     """Per-step numbers the prompt reports (``pointgoal`` and ``closest_human`` of the env).
 
     ``path_distance_m`` / ``path_angle_rad``: the next global-path waypoint in the robot frame
-    (None when no map or planner is known).
+    (None when no map or planner is known). ``last_action``: the action the robot executed last
+    (None at the start of an episode, or when the caller does not say); beyond the paper, it
+    tells the reasoner what it would be continuing (the teacher keeps it on near-ties).
     """
 
     goal_distance_m: float
@@ -86,6 +88,7 @@ class Telemetry:
     closest_human_m: float
     path_distance_m: float | None = None
     path_angle_rad: float | None = None
+    last_action: Action | None = None
 
     def text(self, path_line: bool = True) -> str:
         side = "left" if self.goal_angle_rad > 0 else "right" if self.goal_angle_rad < 0 else "straight ahead"
@@ -101,11 +104,14 @@ class Telemetry:
         if not path_line:
             return text
         if self.path_distance_m is None or self.path_angle_rad is None:
-            return f"{text} Path: no map, steer by the goal bearing."
-        return (
-            f"{text} Path: next waypoint {self.path_distance_m:.2f} m at {self.path_angle_rad:+.2f} rad "
-            f"({side_word(self.path_angle_rad)})."
-        )
+            text = f"{text} Path: no map, steer by the goal bearing."
+        else:
+            text = (
+                f"{text} Path: next waypoint {self.path_distance_m:.2f} m at {self.path_angle_rad:+.2f} rad "
+                f"({side_word(self.path_angle_rad)})."
+            )
+        last = "none" if self.last_action is None else f"[{Action(self.last_action).name}]"
+        return f"{text} Last action: {last}."
 
 
 @dataclass(frozen=True)

@@ -114,7 +114,8 @@ def moment_samples(config: MakeDataConfig, root: Path, key: str, scene: str, epi
                                "goal_angle_rad": round(telemetry.goal_angle_rad, 4),
                                "closest_human_m": round(telemetry.closest_human_m, 3),
                                "path_distance_m": round(telemetry.path_distance_m, 3),
-                               "path_angle_rad": round(telemetry.path_angle_rad, 4)}})  # fmt: skip
+                               "path_angle_rad": round(telemetry.path_angle_rad, 4),
+                               "last_action": None if telemetry.last_action is None else telemetry.last_action.name}})  # fmt: skip
     samples = []
     for task in config.tasks:
         prompt = build_prompt(telemetry, config.n_actions, task, config.fuse)
@@ -132,15 +133,18 @@ def roll_out(config: MakeDataConfig, env, index: int, root: Path, teacher, rng: 
     episode_key = f"{ep.scene_id}|{ep.episode_id}"
     switch = PscWindowSwitch()
     samples: list[Sample] = []
+    previous = None  # the last executed action: the prompt reports it, the teacher keeps it on ties
     for step in range(config.max_steps):
         fires = switch.update(float(np.asarray(obs["closest_human"]).reshape(-1)[0]))
-        plan = teacher.plan(info["world"], config.n_actions)
+        obs = {**obs, "last_action": -1 if previous is None else int(previous)}
+        plan = teacher.plan(info["world"], config.n_actions, previous=previous)
         if fires or rng.random() < config.ordinary_share:
             key = f"{_slug(ep.scene_id)}-{_slug(ep.episode_id)}-t{step:04d}"
             samples += moment_samples(config, root, key, ep.scene_id, episode_key, obs, info, plan, fires, rng)
         action = plan[0]
         if rng.random() < config.explore:
             action = EXPLORE_ACTIONS[int(rng.integers(len(EXPLORE_ACTIONS)))]
+        previous = action
         obs, _, terminated, truncated, info = env.step(action)
         if terminated or truncated:
             break

@@ -1,6 +1,6 @@
 """The privileged planner as a reasoner, with template explanations of what it sees and why.
 
-Wraps ``huma.policies.teacher.TeacherPolicy.plan(state, n)``: it reads the true human
+Wraps ``huma.policies.teacher.TeacherPolicy.plan(state, n, previous)``: it reads the true human
 positions, velocities and paths from ``info["world"]`` (a ``WorldState``), so it bounds what a
 perfect VLM could add, and it labels the SFT data of ``huma vlm make-data``. In reasoning mode
 the answer is the five-part text of ``templates.full_answer``, built from the same privileged
@@ -60,10 +60,10 @@ class TeacherReasoner(Reasoner):
         start = time.perf_counter()
         state = info["world"]
         n = self.config.n_actions
-        actions = tuple(self.planner.plan(state, n))
+        telemetry = telemetry_from_obs(obs)
+        actions = tuple(self.planner.plan(state, n, previous=telemetry.last_action))
         text = format_plan(actions)
         if self.config.mode is Mode.REASONING:
-            telemetry = telemetry_from_obs(obs)
             situation = situation_from_state(state, telemetry.goal_distance_m, telemetry.goal_angle_rad, actions)
             text = full_answer(situation, np.random.default_rng(int(getattr(state, "steps", 0))))
         return ReasonerResult(
