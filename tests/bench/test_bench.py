@@ -160,3 +160,16 @@ def test_map_set_is_built_into_the_results_folder(tmp_path):
     assert build_map_set(sorted(maps.glob("*.yaml")), 3, 0, tmp_path) == path  # reused
     with pytest.raises(HumaError):
         build_map_set(sorted(maps.glob("*.yaml")), 4, 0, tmp_path)
+
+
+def test_run_keys_change_when_the_weights_change(tmp_path):
+    from huma.bench.paper import Run
+    from huma.bench.runner import PolicySpec
+
+    ckpt = tmp_path / "policy.safetensors"
+    ckpt.write_bytes(b"first weights")
+    run = Run(PolicySpec("rl", {"checkpoint": str(ckpt)}), "val")
+    before = run.key
+    ckpt.write_bytes(b"retrained weights!")
+    assert run.key != before  # retrained weights never reuse the old episodes
+    assert Run(PolicySpec("astar"), "val").key == Run(PolicySpec("astar"), "val").key
