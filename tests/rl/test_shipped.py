@@ -18,7 +18,8 @@ def test_shipped_weights_are_small_inference_only_and_record_their_recipe():
     assert tensors and all(k.startswith("net.") for k in tensors)
     assert json.loads(meta["net_config"])["name"] == "small"
     recipe = json.loads(meta["train_config"])
-    assert recipe["step_preset"] == "classic" and recipe["seed"] == 0
+    assert recipe["step_preset"] == "classic" and recipe["seed"] == 2  # docs/rl.md: phase B, seed 2
+    assert json.loads(meta["source"]).endswith("ckpt.000196.safetensors")
 
 
 def test_make_policy_rl_loads_the_shipped_weights_by_default():

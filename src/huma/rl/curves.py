@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 
 from huma.errors import HumaError
@@ -13,6 +14,17 @@ PANELS = (("reward", "episode return"), ("success", "SR"), ("psc", "PSC"), ("hum
 def read_metrics(path: Path) -> list[dict[str, float]]:
     with path.open() as f:
         return [{k: float(v) for k, v in row.items() if v not in ("", None)} for row in csv.DictReader(f)]
+
+
+def _phase_name(run_dir: Path) -> str:
+    """'BC (DAgger)' / 'BC' / 'PPO', from the run's saved config (a ``bc`` folder is a BC phase)."""
+    try:
+        cfg = json.loads((run_dir / "config.json").read_text())
+    except (OSError, ValueError):
+        cfg = {"algorithm": "bc" if run_dir.name == "bc" else "ppo"}
+    if cfg.get("algorithm") == "bc":
+        return "BC (DAgger)" if cfg.get("bc", {}).get("dagger") else "BC"
+    return "PPO"
 
 
 def plot_run(run_dir: str | Path, out: str | Path, title: str | None = None) -> Path:
@@ -26,7 +38,7 @@ def plot_run(run_dir: str | Path, out: str | Path, title: str | None = None) -> 
     import matplotlib.pyplot as plt
 
     run_dir = Path(run_dir)
-    phases = [(name, run_dir / sub / "metrics.csv") for name, sub in (("BC (DAgger)", "bc"), ("PPO", "."))]
+    phases = [(_phase_name(run_dir / sub), run_dir / sub / "metrics.csv") for sub in ("bc", ".")]
     phases = [(name, p) for name, p in phases if p.is_file()]
     if not phases:
         raise HumaError(f"{run_dir}: no metrics.csv (expected a 'huma train rl' run directory)")
