@@ -29,8 +29,17 @@ from huma.rl.train import TrainConfig, Trainer, with_overrides
 
 
 def bench_train(config: str, num_envs: int, updates: int, device: str, env_kind: str, num_steps: int) -> float:
-    cfg = with_overrides(TrainConfig(net=config, num_envs=num_envs, total_steps=10**12, checkpoint_interval=10**6),
-                         ppo_num_steps=num_steps)
+    """PPO updates from the shipped weights for ``small`` (random weights for ``falcon``).
+
+    A random policy calls STOP on a quarter of its steps, so its episodes last about four steps
+    and the measurement would time episode resets (new geodesic fields and human paths) rather
+    than training; the shipped policy's episodes are as long as in a real run.
+    """
+    from huma.policies.rl import default_checkpoint_path
+
+    init = str(default_checkpoint_path()) if config == "small" and default_checkpoint_path().is_file() else None
+    cfg = with_overrides(TrainConfig(net=config, num_envs=num_envs, total_steps=10**12, checkpoint_interval=10**6,
+                                     init_from=init), ppo_num_steps=num_steps)
     if env_kind == "sim":
         from huma.rl.simenv import make_sim_envs
 
