@@ -80,7 +80,10 @@ def _pin_to_core(index: int) -> None:
     """Bind this process to one allowed core (Linux); a process that migrates loses its caches."""
     if hasattr(os, "sched_getaffinity"):
         cores = sorted(os.sched_getaffinity(0))
-        os.sched_setaffinity(0, {cores[index % len(cores)]})
+        try:
+            os.sched_setaffinity(0, {cores[index % len(cores)]})
+        except OSError:  # a sandbox that forbids it: run unpinned
+            pass
 
 
 def _worker_loop(conn, episodes, config, seed, offset, workers, total, privileged_state, shared_spec):
