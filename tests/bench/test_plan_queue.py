@@ -76,3 +76,45 @@ def test_bad_queue_settings():
         QueueConfig(recover_steps=0)
     with pytest.raises(HumaError):
         QueueConfig(unsafe_clearance=-1)
+    with pytest.raises(HumaError, match="max_turns_in_place"):
+        QueueConfig(max_turns_in_place=0)
+
+
+def test_a_plan_that_would_spin_past_a_full_circle_is_dropped():
+    q = PlanQueue(QueueConfig(recover_steps=None, max_turns_in_place=4))
+    for a in (R, R, F, R, R, R):  # a forward step resets the count of turns in place
+        q.executed(a)
+    q.load([R, R, F])
+    assert q.next_action(obs(), True) == R
+    q.executed(R)  # the fourth turn in a row
+    assert q.next_action(obs(), True) is None and q.spun and q.drops == {"spinning": 1}
+    q.clear()
+    assert q.turns_in_place == 0 and not q.spun
+
+
+def test_the_hybrid_hands_a_spinning_plan_back_to_rl_for_n_steps():
+    from huma.policies.huma import HumaConfig, HumaPolicy
+    from huma.reasoning.plan import format_plan, parse_plan
+    from huma.reasoning.reasoner import Reasoner, ReasonerResult
+
+    class Spinner(Reasoner):
+        name = "spinner"
+
+        def reason(self, obs, info=None):
+            text = format_plan([R] * 8)
+            return ReasonerResult(parse_plan(text, 8), text, 0.0, 0, 0, None, self.name)
+
+    class Forward:
+        def reset(self, env_info):
+            pass
+
+        def act(self, obs, info):
+            return F
+
+    near = {**obs(), "closest_human": np.array([0.4], np.float32)}
+    p = HumaPolicy(Forward(), Spinner(), HumaConfig(queue=QueueConfig(recover_steps=None, max_turns_in_place=10)))
+    p.reset({})
+    got = [p.act(near, {}) for _ in range(20)]
+    # dropped at the 11th turn: RL drives that step and the n = 8 cooldown steps after it
+    assert got[:10] == [R] * 10 and got[10:19] == [F] * 9
+    assert got[19] == R and p.queue.drops["spinning"] == 1  # then the reasoner is asked again

@@ -162,6 +162,7 @@ class HumaPolicy:
         self.steps += 1
         self.control = control
         self.last_action = action
+        self.queue.executed(action)
         if control != "rl":
             self.vlm_steps += 1
             _sync_previous_action(self.fast, action)
@@ -186,6 +187,9 @@ class HumaPolicy:
         planned = self.queue.next_action(obs, switch_on)
         if planned is not None:
             return self._emit(planned, "vlm")
+        if self.queue.spun:  # the spinning rule dropped the plan: RL drives n steps before the next call
+            self.queue.spun = False
+            self.cooldown = self.config.plan_length
         return self._emit(fast_action, "rl")
 
     # ------------------------------------------------------------------ reporting

@@ -13,7 +13,12 @@ order at every step:
    ``unsafe_clearance`` metres free ahead (minimum z-depth over the central half of the
    columns, the band the robot's body sweeps in the next step): a plan computed from an older
    observation (``realistic`` timing) must not drive the robot into what is now in front of it;
-3. **exhausted** — all n actions have run.
+3. **spinning** — the next action turns in place although the robot has already turned in
+   place ``max_turns_in_place`` times in a row (36 × 10° = one full circle, counting every
+   executed action, RL's included). A reasoner told its last action was a turn can answer with
+   more turns, get asked again because the person is still near, and spin until the episode
+   times out; the hybrid then lets the RL policy drive for n steps before it asks again;
+4. **exhausted** — all n actions have run.
 
 **STOP rule.** Falcon ends the episode at any STOP and counts success only within 0.2 m of the
 goal, so a STOP the reasoner emits while the goal is farther than ``stop_radius`` (the point-goal
@@ -36,6 +41,7 @@ from huma.errors import HumaError
 class DropReason(str, Enum):
     RECOVERED = "recovered"
     UNSAFE = "unsafe"
+    SPINNING = "spinning"
     EXHAUSTED = "exhausted"
 
 
@@ -44,8 +50,11 @@ class QueueConfig:
     recover_steps: int | None = 2  # None: never drop on recovery (the ``vlm`` policy)
     unsafe_clearance: float = 0.5  # metres; 0 disables the check
     stop_radius: float = 0.2  # Falcon's success distance
+    max_turns_in_place: int | None = 36  # None: never drop a plan for spinning
 
     def __post_init__(self) -> None:
+        if self.max_turns_in_place is not None and self.max_turns_in_place < 1:
+            raise HumaError(f"max_turns_in_place must be >= 1 or None, got {self.max_turns_in_place}")
         if self.recover_steps is not None and self.recover_steps < 1:
             raise HumaError(f"recover_steps must be >= 1 or None, got {self.recover_steps}")
         if self.unsafe_clearance < 0 or self.stop_radius < 0:
@@ -72,6 +81,8 @@ class PlanQueue:
         self.max_depth = max_depth
         self.actions: deque[Action] = deque()
         self.streak = 0
+        self.turns_in_place = 0
+        self.spun = False
         self.drops: Counter[str] = Counter()
         self.stops_replaced = 0
 
@@ -87,8 +98,14 @@ class PlanQueue:
         """Forget the plan and the counters (a new episode)."""
         self.actions.clear()
         self.streak = 0
+        self.turns_in_place = 0
+        self.spun = False
         self.drops = Counter()
         self.stops_replaced = 0
+
+    def executed(self, action: Action) -> None:
+        """Count turns in place over every executed action (the spinning rule)."""
+        self.turns_in_place = self.turns_in_place + 1 if action in (Action.LEFT, Action.RIGHT) else 0
 
     def _drop(self, reason: DropReason) -> None:
         self.actions.clear()
@@ -112,6 +129,14 @@ class PlanQueue:
             and forward_clearance(obs["depth"], self.max_depth) < c.unsafe_clearance
         ):
             self._drop(DropReason.UNSAFE)
+            return None
+        if (
+            self.actions[0] in (Action.LEFT, Action.RIGHT)
+            and c.max_turns_in_place is not None
+            and self.turns_in_place >= c.max_turns_in_place
+        ):
+            self._drop(DropReason.SPINNING)
+            self.spun = True
             return None
         action = self.actions.popleft()
         if not self.actions:
