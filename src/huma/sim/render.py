@@ -91,6 +91,7 @@ def _resolve(depth, label, shade, col, r, t, lab, sh):
         label[col, r] = lab
         shade[col, r] = sh
 
+
 @njit(cache=True, inline="always")
 def _surface_event(depth, label, shade, col, rows_up, cam_h, ceil_h, top, bot, t_side, t_exit, h, lab, sh, max_depth):
     """Resolve the band [top, bot] of column ``col`` for a surface met at ``t_side``.
@@ -127,6 +128,7 @@ def _surface_event(depth, label, shade, col, rows_up, cam_h, ceil_h, top, bot, t
             _resolve(depth, label, shade, col, bot, tt, lab + 1 if lab == 3 else lab, 1.0)
             bot -= 1
     return top, bot
+
 
 @njit(cache=True)
 def _render_into(
@@ -259,6 +261,7 @@ def _render_into(
         for r in range(top, bot + 1):
             _resolve(depth, label, shade, c, r, max_depth, 6, 1.0)
 
+
 @njit(cache=True, parallel=True)
 def _render_depth_batch(depth, height, skip, res, ox, oy, ceil_h, poses, cam_h, max_depth,
                         cols_right, rows_up, humans, counts, human_r, human_h):
@@ -269,9 +272,10 @@ def _render_depth_batch(depth, height, skip, res, ox, oy, ceil_h, poses, cam_h, 
         )
 
 
-def _frame(kernel, depth, label, shade, scene, camera, x, y, yaw, humans_xy, human_radius, human_height):
+def _frame(depth, label, shade, scene, camera, x, y, yaw, humans_xy, human_radius, human_height):
+    """Render one frame into the column-major buffers (label and shade None: depth only)."""
     humans = np.ascontiguousarray(np.asarray(humans_xy, dtype=np.float64).reshape(-1, 2))
-    kernel(
+    _render_into(
         depth, label, shade, scene.height, scene.free_skip, scene.resolution, scene.origin[0], scene.origin[1],
         scene.ceiling_height, float(x), float(y), float(yaw), camera.height_m, camera.max_depth,
         camera.column_slopes, camera.row_slopes, humans, human_radius, human_height,
@@ -284,14 +288,14 @@ def render(scene, camera: DepthCamera, x: float, y: float, yaw: float,
     depth = np.empty((camera.width, camera.height), dtype=np.float32)
     label = np.empty((camera.width, camera.height), dtype=np.uint8)
     shade = np.empty((camera.width, camera.height), dtype=np.float32)
-    _frame(_render_into, depth, label, shade, scene, camera, x, y, yaw, humans_xy, human_radius, human_height)
+    _frame(depth, label, shade, scene, camera, x, y, yaw, humans_xy, human_radius, human_height)
     return depth.T, label.T, shade.T
 
 
 def render_depth(scene, camera: DepthCamera, x, y, yaw, humans_xy, human_radius=0.3, human_height=1.7):
     """Depth in metres, float32 (H, W): the contract every scene backend provides."""
     depth = np.empty((camera.width, camera.height), dtype=np.float32)
-    _frame(_render_into, depth, None, None, scene, camera, x, y, yaw, humans_xy,
+    _frame(depth, None, None, scene, camera, x, y, yaw, humans_xy,
            human_radius, human_height)
     return depth.T
 
