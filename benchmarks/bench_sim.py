@@ -93,8 +93,7 @@ def bench_reset(scene, episodes, cached_paths: bool) -> float:
     times = []
     for k, ep in enumerate(episodes):
         if not cached_paths:
-            for key in [key for key in scene._fields if key[0] == "path"]:
-                del scene._fields[key]
+            scene._paths.clear()
         t = time.process_time()
         World(scene, ep, WorldConfig(), seed=k).observe()
         times.append(time.process_time() - t)

@@ -36,6 +36,7 @@ class Scene:
     name: str = "scene"
     robot_radius: float = ROBOT_RADIUS
     _fields: dict = field(default_factory=dict, repr=False)
+    _paths: dict = field(default_factory=dict, repr=False)  # shortest_path's cache
 
     def __post_init__(self) -> None:
         self.height = np.ascontiguousarray(self.height, dtype=np.float32)
@@ -150,16 +151,14 @@ class Scene:
         a, b = np.asarray(a_xy, dtype=float), np.asarray(b_xy, dtype=float)
         if mask is not self.navigable and mask is not self.human_navigable:  # a caller's own mask
             return geodesic.grid_path(mask, self.resolution, self.origin, a, b)
-        key = ("path", id(mask), a[0], a[1], b[0], b[1])
-        if key not in self._fields:
-            paths = [k for k in self._fields if k[0] == "path"]
-            if len(paths) >= 4096:
-                for k in paths:
-                    del self._fields[k]
+        key = (id(mask), a[0], a[1], b[0], b[1])
+        if key not in self._paths:
+            if len(self._paths) >= 4096:
+                self._paths.clear()
             path = geodesic.grid_path(mask, self.resolution, self.origin, a, b)
             path.flags.writeable = False
-            self._fields[key] = path
-        return self._fields[key]
+            self._paths[key] = path
+        return self._paths[key]
 
     def sample_navigable(self, rng: np.random.Generator, mask: np.ndarray | None = None) -> np.ndarray:
         """A uniformly random point inside a random navigable cell."""
