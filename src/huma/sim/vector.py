@@ -27,17 +27,21 @@ def stack(observations: list[dict], out: dict | None = None, rows=None) -> dict:
 
 
 class BatchedEnv:
-    """N ``SocialNavEnv`` copies; env i starts at episode i and strides by N over the list."""
+    """N ``SocialNavEnv`` copies; env i starts at episode i and strides by N over the list.
+
+    ``first_episodes`` and ``stride`` make the batch one slice of a larger one (its envs start
+    at those episodes and stride by the larger batch's size), as ``ProcessBatchedEnv`` needs.
+    """
 
     def __init__(self, num_envs: int, episodes: list[Episode], config: WorldConfig | None = None, seed: int = 0,
-                 privileged_state: bool = False):
+                 privileged_state: bool = False, first_episodes: list[int] | None = None, stride: int | None = None):
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         self.num_envs = num_envs
         self.episodes = episodes
         self.envs = [SocialNavEnv(episodes, config, seed=seed, privileged_state=privileged_state) for _ in range(num_envs)]
-        self.cursor = list(range(num_envs))
-        self.stride = num_envs
+        self.cursor = list(range(num_envs)) if first_episodes is None else list(first_episodes)
+        self.stride = num_envs if stride is None else stride
         self.single_observation_space = self.envs[0].observation_space
         self.single_action_space = self.envs[0].action_space
 
@@ -69,11 +73,9 @@ class BatchedEnv:
 
 def _slice_env(episodes, config, seed, offset, workers, total, privileged_state) -> BatchedEnv:
     """The envs offset, offset + W, ... of a ``total``-env batch, as their own ``BatchedEnv``."""
-    num = len(range(offset, total, workers))
-    env = BatchedEnv(num, episodes, config, seed=seed, privileged_state=privileged_state)
-    env.cursor = [offset + k * workers for k in range(num)]  # global env ids offset + k*workers
-    env.stride = total
-    return env
+    ids = list(range(offset, total, workers))
+    return BatchedEnv(len(ids), episodes, config, seed=seed, privileged_state=privileged_state,
+                      first_episodes=ids, stride=total)
 
 
 def _pin_to_core(index: int) -> None:
