@@ -80,3 +80,23 @@ def test_make_data_writes_schema_and_resumes(tmp_path):
     assert (tmp_path / "train.jsonl").read_bytes() == before
     record = json.loads(before.splitlines()[0])
     assert {"episode", "switch", "telemetry", "plan", "messages"} <= set(record)
+
+
+def test_hybrid_driver_records_the_hybrids_own_states(tmp_path):
+    from huma.policies import make_policy
+    from huma.reasoning.simdata import load_source_episodes
+    from huma.sim.env import SocialNavEnv, run_episode
+
+    cfg = MakeDataConfig(out=str(tmp_path), layouts=(0, 1), episodes_per_layout=1, max_steps=25, ordinary_share=1.0,
+                         tasks=(Task.ACTION,), test_fraction=0.0, driver="huma", explore=0.0)  # fmt: skip
+    make_data(cfg, progress=False)
+    recorded = [s.meta["telemetry"]["goal_distance_m"] for s in load_jsonl(tmp_path / "train.jsonl")]
+    env = SocialNavEnv(load_source_episodes(cfg), seed=cfg.seed)
+    env.config = type(env.config)(max_steps=cfg.max_steps)
+    seen = []
+    run_episode(env, make_policy("huma"), 0, on_step=lambda e, obs, info, a: seen.append(round(float(obs["pointgoal"][0]), 3)))
+    assert len(recorded) == len(seen) and recorded == pytest.approx(seen, abs=1e-3)
+    with pytest.raises(ValueError, match="explore"):
+        MakeDataConfig(out=str(tmp_path), driver="huma")
+    with pytest.raises(ValueError, match="driver"):
+        MakeDataConfig(out=str(tmp_path), driver="orca")

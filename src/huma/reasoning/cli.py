@@ -32,9 +32,11 @@ def _make_data(args: argparse.Namespace) -> int:
         raise ValueError(f"--layouts: expected START:END seeds with START < END, got {args.layouts!r}")
     config = MakeDataConfig(
         out=args.out, episodes=args.episodes, layouts=(int(start), int(end)), episodes_per_layout=args.per_layout,
-        test_fraction=args.test_fraction, ordinary_share=args.ordinary_share, explore=args.explore,
+        test_fraction=args.test_fraction, ordinary_share=args.ordinary_share,
+        explore=args.explore if args.explore is not None else (0.1 if args.driver == "teacher" else 0.0),
         n_actions=args.n_actions, tasks=tuple(Task(t) for t in args.tasks.split(",")), max_steps=args.max_steps,
         rgb=args.rgb or Modality(args.modality).needs_rgb, seed=args.seed, fuse=FuseConfig(modality=Modality(args.modality)),
+        driver=args.driver, driver_model=args.driver_model, driver_checkpoint=args.driver_checkpoint,
     )  # fmt: skip
     print(json.dumps(make_data(config), indent=1))
     return 0
@@ -130,20 +132,25 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_init_tiny)
 
-    p = commands.add_parser("make-data", help="SFT data from teacher roll-outs at switch moments (resumable)")
+    p = commands.add_parser("make-data", help="SFT data from roll-outs at switch moments, labelled by the teacher (resumable)")
     p.add_argument("out", help="output directory (train.jsonl, test.jsonl, images/); reruns resume")
     p.add_argument("--episodes", help="built-in episode set or episode file (default: procedural layouts)")
     p.add_argument("--layouts", default="0:40", help="procedural layout seeds START:END")
     p.add_argument("--per-layout", type=int, default=3, help="episodes per procedural layout")
     p.add_argument("--test-fraction", type=float, default=0.2, help="share of scenes held out as test")
     p.add_argument("--ordinary-share", type=float, default=0.1, help="chance to record a non-switch step")
-    p.add_argument("--explore", type=float, default=0.1, help="chance of a random move during roll-outs")
+    p.add_argument("--explore", type=float, default=None,
+                   help="chance of a random move during roll-outs (default 0.1 with the teacher driver, 0 with huma)")
     p.add_argument("--n-actions", type=int, default=8)
     p.add_argument("--tasks", default=",".join(t.value for t in Task), help="comma-separated tasks to write")
     p.add_argument("--modality", default=Modality.DEPTH_JET_ARROW.value, choices=[m.value for m in Modality])
     p.add_argument("--rgb", action="store_true", help="also save the RGB frame")
     p.add_argument("--max-steps", type=int, default=300)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--driver", default="teacher", choices=("teacher", "huma"),
+                   help="who drives the roll-outs: the teacher, or the hybrid itself (DAgger for the reasoner)")
+    p.add_argument("--driver-model", help="--driver huma: the reasoner directory (default: the shipped reasoner)")
+    p.add_argument("--driver-checkpoint", help="--driver huma: the RL weights (default: the shipped policy)")
     p.set_defaults(func=_make_data)
 
     p = commands.add_parser("train", help="LoRA (paper defaults) or full fine-tuning on an SFT dataset")

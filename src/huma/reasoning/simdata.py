@@ -1,9 +1,14 @@
 """``huma vlm make-data``: SFT data from simulator roll-outs, labelled by the privileged teacher.
 
-Roll-outs: the teacher drives each episode (with probability ``explore`` a random move instead,
-so the data also covers states the teacher would avoid). Every step HUMA's PSC_W switch is fed
-the closest-human distance; a moment is **recorded** when the switch fires (the moments the
-deployed reasoner is asked about) and, with probability ``ordinary_share``, on any other step.
+Roll-outs: a driver acts in each episode, with probability ``explore`` a random move instead, so
+the data also covers states the driver would avoid. The driver is the teacher (``driver="teacher"``)
+or the deployed hybrid itself (``driver="huma"``: the shipped RL policy and a reasoner, by
+default the shipped one). The second is DAgger (Ross et al. 2011) for the reasoner: a reasoner
+trained on teacher-driven states meets other states once its own plans and the RL policy drive,
+and only the hybrid's own roll-outs show them to it. Every step HUMA's PSC_W switch is fed the
+closest-human distance; a moment is **recorded** when the switch fires (the moments the deployed
+reasoner is asked about) and, with probability ``ordinary_share``, on any other step. Every
+recorded moment is labelled with the teacher's plan from that state, whoever drives.
 
 For each recorded moment: the fused image (and the RGB frame when rendered) as PNG, and one
 sample per task in ``tasks``: the category prompt (``prompt.build_prompt``) with the step's
@@ -34,6 +39,7 @@ from huma.reasoning.reasoner import telemetry_from_obs
 from huma.reasoning.templates import answers
 
 EXPLORE_ACTIONS = (Action.FORWARD, Action.LEFT, Action.RIGHT, Action.PAUSE)
+DRIVERS = ("teacher", "huma")
 
 
 @dataclass(frozen=True)
@@ -51,6 +57,19 @@ class MakeDataConfig:
     rgb: bool = False
     seed: int = 0
     fuse: FuseConfig = field(default_factory=FuseConfig)
+    driver: str = "teacher"
+    driver_model: str | None = None  # the driving hybrid's reasoner directory (None: the shipped one)
+    driver_checkpoint: str | None = None  # the driving hybrid's RL weights (None: the shipped ones)
+
+    def __post_init__(self) -> None:
+        if self.driver not in DRIVERS:
+            raise ValueError(f"--driver must be one of {', '.join(DRIVERS)}, got {self.driver!r}")
+        if self.driver == "teacher" and (self.driver_model or self.driver_checkpoint):
+            raise ValueError("--driver-model and --driver-checkpoint apply to --driver huma only")
+        if self.driver == "huma" and self.explore > 0:
+            # the hybrid feeds the action it chose back into its LSTM and prompt; a random move
+            # executed behind its back would make both lie
+            raise ValueError("--explore must be 0 with --driver huma (the hybrid's own mistakes give the diversity)")
 
 
 def load_source_episodes(config: MakeDataConfig):
@@ -125,23 +144,37 @@ def moment_samples(config: MakeDataConfig, root: Path, key: str, scene: str, epi
     return samples
 
 
-def roll_out(config: MakeDataConfig, env, index: int, root: Path, teacher, rng: np.random.Generator) -> list[Sample]:
+def make_driver(config: MakeDataConfig):
+    """The policy that drives the roll-outs (None: the teacher's own plan drives)."""
+    if config.driver == "teacher":
+        return None
+    from huma.policies import make_policy
+
+    return make_policy("huma", reasoner="transformers" if config.driver_model else "shipped",
+                       model=config.driver_model, checkpoint=config.driver_checkpoint)
+
+
+def roll_out(config: MakeDataConfig, env, index: int, root: Path, teacher, rng: np.random.Generator,
+             driver=None) -> list[Sample]:  # fmt: skip
     from huma.bench.switch import PscWindowSwitch
 
     obs, info = env.reset(options={"episode_index": index})
     ep = env.world.episode
+    if driver is not None:
+        driver.reset({"episode": ep, "config": env.config})
     episode_key = f"{ep.scene_id}|{ep.episode_id}"
     switch = PscWindowSwitch()
     samples: list[Sample] = []
     previous = None  # the last executed action: the prompt reports it, the teacher keeps it on ties
     for step in range(config.max_steps):
         fires = switch.update(float(np.asarray(obs["closest_human"]).reshape(-1)[0]))
-        obs = {**obs, "last_action": -1 if previous is None else int(previous)}
-        plan = teacher.plan(info["world"], config.n_actions, previous=previous)
-        if fires or rng.random() < config.ordinary_share:
+        record = fires or rng.random() < config.ordinary_share
+        env_obs, obs = obs, {**obs, "last_action": -1 if previous is None else int(previous)}
+        plan = teacher.plan(info["world"], config.n_actions, previous=previous) if driver is None or record else None
+        if record:
             key = f"{_slug(ep.scene_id)}-{_slug(ep.episode_id)}-t{step:04d}"
             samples += moment_samples(config, root, key, ep.scene_id, episode_key, obs, info, plan, fires, rng)
-        action = plan[0]
+        action = plan[0] if driver is None else driver.act(env_obs, info)
         if rng.random() < config.explore:
             action = EXPLORE_ACTIONS[int(rng.integers(len(EXPLORE_ACTIONS)))]
         previous = action
@@ -167,11 +200,12 @@ def make_data(config: MakeDataConfig, progress: bool = True) -> dict:
     done = set().union(*(done_episodes(p) for p in files.values()))
     env = SocialNavEnv(episodes, WorldConfig(rgb=config.rgb, max_steps=config.max_steps), seed=config.seed)
     teacher = TeacherPolicy()
+    driver = make_driver(config)
     for index, ep in enumerate(tqdm(episodes, desc="make-data", disable=not progress)):
         if f"{ep.scene_id}|{ep.episode_id}" in done:
             continue
         rng = np.random.default_rng([config.seed, index])
-        samples = roll_out(config, env, index, root, teacher, rng)
+        samples = roll_out(config, env, index, root, teacher, rng, driver)
         write_jsonl(samples, files[splits[ep.scene_id]], append=True)
     return summarize(root)
 

@@ -2,10 +2,16 @@
 
 The expert (``teacher`` or ``astar``) sees the world state; the student sees only depth, goal
 and its previous action. Each rollout executes the expert's action with probability β and the
-student's own sampled action otherwise, and every visited state is labelled with the expert's
-action (Ross et al. 2011, DAgger). β = 1 throughout is plain behaviour cloning; with ``dagger``
-β decays linearly from 1 to ``beta_min`` over ``beta_decay_steps`` env steps, so the student
+student's own action otherwise, and every visited state is labelled with the expert's action
+(Ross et al. 2011, DAgger). β = 1 throughout is plain behaviour cloning; with ``dagger`` β
+decays linearly from 1 to ``beta_min`` over ``beta_decay_steps`` env steps, so the student
 learns to recover from its own mistakes.
+
+The student's own action is a sample from its softmax (``student_action="sample"``) or its
+argmax (``"argmax"``). DAgger's guarantee is about the states of the policy that is deployed,
+and huma evaluates the argmax by default: an argmax policy can lock itself into a cycle that a
+sampling one leaves after a few steps (turning in place for the whole episode, docs/rl.md), and
+only argmax rollouts visit those states and get them relabelled.
 
 The loss, per minibatch of whole sequences:
 
@@ -30,6 +36,8 @@ from huma.policies.rl import AuxHeads, PointNavNet
 from huma.rl.ppo import GradSync
 from huma.rl.storage import RolloutStorage
 
+STUDENT_ACTIONS = ("sample", "argmax")
+
 Expert = Callable[[dict, list[dict], np.ndarray], np.ndarray]
 """(obs batch, infos, episode-start flags (N,) bool) -> expert actions (N,)."""
 
@@ -45,6 +53,11 @@ class BCConfig:
     dagger: bool = False
     beta_min: float = 0.0
     beta_decay_steps: int = 200_000
+    student_action: str = "sample"
+
+    def __post_init__(self):
+        if self.student_action not in STUDENT_ACTIONS:
+            raise ValueError(f"bc.student_action must be one of {', '.join(STUDENT_ACTIONS)}, got {self.student_action!r}")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -57,7 +70,7 @@ class BCConfig:
         return 1.0 - frac * (1.0 - self.beta_min)
 
 
-def dagger_behaviour(expert: Expert, beta: float, generator: torch.Generator):
+def dagger_behaviour(expert: Expert, beta: float, generator: torch.Generator, student_action: str = "sample"):
     """A Collector behaviour: label with the expert; execute it with probability β, else the student."""
 
     def behaviour(logits: torch.Tensor, obs: dict, infos: list[dict], masks: torch.Tensor):
@@ -65,7 +78,10 @@ def dagger_behaviour(expert: Expert, beta: float, generator: torch.Generator):
         labels = torch.as_tensor(np.asarray(expert(obs, infos, starts), dtype=np.int64), device=logits.device)
         if beta >= 1.0:
             return labels, labels
-        student = torch.multinomial(F.softmax(logits, -1), 1, generator=generator).squeeze(-1)
+        if student_action == "argmax":
+            student = logits.argmax(-1)
+        else:
+            student = torch.multinomial(F.softmax(logits, -1), 1, generator=generator).squeeze(-1)
         use_expert = torch.rand(len(labels), generator=generator).to(logits.device) < beta
         return torch.where(use_expert, labels, student), labels
 

@@ -24,7 +24,7 @@ import torch
 
 from huma.errors import HumaError
 from huma.policies.rl import AuxConfig, NET_CONFIGS, parameter_table
-from huma.rl.bc import BCConfig
+from huma.rl.bc import STUDENT_ACTIONS, BCConfig
 from huma.rl.ppo import PPOConfig
 from huma.rl.train import TrainConfig, Trainer, with_overrides
 
@@ -67,6 +67,8 @@ def _add_common(p: argparse.ArgumentParser, algorithm: str) -> None:
                        default=None, help=f"BC {name} (default {getattr(BCConfig, name)})")
     p.add_argument("--expert", choices=("teacher", "astar"), default="teacher", help="BC expert")
     p.add_argument("--dagger", action="store_true", help="DAgger relabelling during BC")
+    p.add_argument("--bc-student", dest="bc_student_action", choices=STUDENT_ACTIONS, default=None,
+                   help="the student's executed action under DAgger: a softmax sample (default) or the argmax")
     p.set_defaults(algorithm=algorithm)
 
 

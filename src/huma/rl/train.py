@@ -405,7 +405,8 @@ class Trainer:
         if self.cfg.algorithm == "ppo":
             behaviour = sample_actions(self.generator)
         else:
-            behaviour = dagger_behaviour(self.expert, self.cfg.bc.beta(self.env_steps), self.generator)
+            behaviour = dagger_behaviour(self.expert, self.cfg.bc.beta(self.env_steps), self.generator,
+                                         self.cfg.bc.student_action)
         steps = self.collector.collect(behaviour, stop_early=lambda t: self.preemption.should_stop(update, t))
         self.preemption.finished(update)
         t_collect = time.perf_counter() - t0
