@@ -223,3 +223,22 @@ def test_teacher_breaks_near_ties_by_keeping_its_last_action():
     costs = np.array([1.20, 1.03, 1.02, 1.50, 1.01])
     assert choose_sequence(costs, first, None, 0.05) == 1  # greedy out of reach: FORWARD before LEFT
     assert choose_sequence(costs, first, None, 0.001) == 4  # only the optimum is a tie
+
+
+def test_teacher_keeps_the_executed_action_the_caller_reports():
+    """A DAgger student may have executed another action than the teacher's last label; the
+    near-tie rule must keep the executed one (obs["last_action"]), which the student also sees."""
+    from huma.bench.sets import load_episode_set
+    from huma.policies.teacher import TeacherPolicy
+    from huma.sim.env import SocialNavEnv
+
+    env = SocialNavEnv(load_episode_set("smoke"), seed=0)
+    obs, info = env.reset(options={"episode_index": 0})
+    teacher = TeacherPolicy()
+    teacher.reset({"episode": env.world.episode, "config": env.config})
+    for _ in range(3):
+        obs, *_, info = env.step(teacher.act(obs, info))
+    expected = {a: teacher.plan(info["world"], 1, previous=a)[0] for a in (F, L)}
+    assert expected[F] != expected[L]  # a near-tie that the previous action decides
+    for executed in (F, L):
+        assert teacher.act({**obs, "last_action": int(executed)}, info) == expected[executed]

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from huma.actions import Action
+from huma.errors import HumaError
 from huma.reasoning import PlanStatus, Task, Telemetry, build_prompt
 from huma.reasoning.prompt import side_word
 from huma.reasoning.reasoner import ReasonerError, telemetry_from_obs
@@ -35,7 +36,7 @@ def test_prompt_reports_the_last_action():
     assert "Last action: [LEFT]." in build_prompt(tel, 8).user
     assert "Last action: none." in build_prompt(telemetry_from_obs({**OBS, "last_action": -1}), 8).user
     assert "Last action" not in build_prompt(tel, 8, path_line=False).user  # the paper's telemetry alone
-    with pytest.raises(ReasonerError, match="last_action"):
+    with pytest.raises(HumaError, match="last_action"):
         telemetry_from_obs({**OBS, "last_action": 17})
 
 

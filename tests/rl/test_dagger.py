@@ -5,13 +5,13 @@ import torch
 from huma.rl.bc import BCConfig, dagger_behaviour
 
 
-def _expert(obs, infos, starts):
-    return np.zeros(len(starts), dtype=np.int64)  # always STOP
+def _expert(obs, infos, previous):
+    return np.zeros(len(previous), dtype=np.int64)  # always STOP
 
 
 def _run(student_action: str, beta: float, logits: torch.Tensor):
     behaviour = dagger_behaviour(_expert, beta, torch.Generator().manual_seed(0), student_action)
-    return behaviour(logits, {}, [{}] * len(logits), torch.ones(len(logits)))
+    return behaviour(logits, {}, [{}] * len(logits), np.full(len(logits), -1))
 
 
 def test_argmax_student_executes_its_argmax_and_is_labelled_by_the_expert():

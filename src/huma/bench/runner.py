@@ -146,6 +146,10 @@ def evaluate(
             with ctx.Pool(workers, initializer=_init_worker, initargs=(spec, episodes, config, seed)) as pool:
                 for row in pool.imap_unordered(_run_index, todo):
                     write(row)
+                # let the workers exit on their own, so their finalizers run; the context
+                # manager alone terminates them and leaks their semaphores
+                pool.close()
+                pool.join()
     bar.close()
     rows = read_rows(path)
     wanted = {episodes[k].episode_id for k in range(len(episodes)) if k % n == i}

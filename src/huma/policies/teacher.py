@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from huma.actions import Action
+from huma.actions import Action, last_action_from_obs
 from huma.policies.astar import AStarPolicy, next_path_point
 from huma.sim import geodesic
 
@@ -252,10 +252,14 @@ class TeacherPolicy(AStarPolicy):
         return np.array(([int(turn)] * turns + [int(Action.FORWARD)] * h)[:h], dtype=np.int64)
 
     def act(self, obs: dict, info: dict) -> Action:
+        """The first planned action. The near-tie rule keeps the robot's last executed action:
+        ``obs["last_action"]`` when the caller reports it (a DAgger student or a hybrid may have
+        executed something else), else the teacher's own last choice."""
         if info["geodesic_to_goal"] <= self.stop_distance:
             return Action.STOP
         state = info["world"]
-        self._previous = self.plan(state, 1, self._goal_field(state, info["geodesic_to_goal"]), self._previous)[0]
+        previous = last_action_from_obs(obs) if "last_action" in obs else self._previous
+        self._previous = self.plan(state, 1, self._goal_field(state, info["geodesic_to_goal"]), previous)[0]
         return self._previous
 
 

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from huma.actions import Action
+from huma.actions import Action, last_action_from_obs
 
 from huma.errors import HumaError
 from huma.reasoning.fuse import FuseConfig, fuse
@@ -108,18 +108,6 @@ def telemetry_from_obs(obs: Mapping[str, Any], info: Mapping[str, Any] | None = 
         path = path_point_from_world(info["world"])
     return Telemetry(float(goal[0]), float(goal[1]), human, path_distance_m=path[0], path_angle_rad=path[1],
                      last_action=last_action_from_obs(obs))
-
-
-def last_action_from_obs(obs: Mapping[str, Any]) -> Action | None:
-    """``obs["last_action"]``: the robot's last executed action (an ``Action`` or its int; None or
-    a negative value at the start of an episode)."""
-    value = obs.get("last_action")
-    if value is None or int(np.asarray(value).reshape(-1)[0]) < 0:
-        return None
-    code = int(np.asarray(value).reshape(-1)[0])
-    if code not in {int(a) for a in Action}:
-        raise ReasonerError(f"observation['last_action']: expected an action code 0..{len(Action) - 1}, got {code}")
-    return Action(code)
 
 
 _EXPLANATION = re.compile(r"^[\s*#\-]*explanation\s*\**\s*:\s*(.*)", re.IGNORECASE | re.MULTILINE | re.DOTALL)

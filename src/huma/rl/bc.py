@@ -39,7 +39,7 @@ from huma.rl.storage import RolloutStorage
 STUDENT_ACTIONS = ("sample", "argmax")
 
 Expert = Callable[[dict, list[dict], np.ndarray], np.ndarray]
-"""(obs batch, infos, episode-start flags (N,) bool) -> expert actions (N,)."""
+"""(obs batch, infos, executed previous actions (N,), −1 at an episode start) -> expert actions (N,)."""
 
 
 @dataclass(frozen=True)
@@ -73,9 +73,8 @@ class BCConfig:
 def dagger_behaviour(expert: Expert, beta: float, generator: torch.Generator, student_action: str = "sample"):
     """A Collector behaviour: label with the expert; execute it with probability β, else the student."""
 
-    def behaviour(logits: torch.Tensor, obs: dict, infos: list[dict], masks: torch.Tensor):
-        starts = (masks.cpu().numpy() == 0)
-        labels = torch.as_tensor(np.asarray(expert(obs, infos, starts), dtype=np.int64), device=logits.device)
+    def behaviour(logits: torch.Tensor, obs: dict, infos: list[dict], previous: np.ndarray):
+        labels = torch.as_tensor(np.asarray(expert(obs, infos, previous), dtype=np.int64), device=logits.device)
         if beta >= 1.0:
             return labels, labels
         if student_action == "argmax":

@@ -158,7 +158,7 @@ def make_envs(args: argparse.Namespace, cfg: TrainConfig, rank: int):
         from huma.rl.toyenv import ToyGoalEnv, toy_expert
 
         envs = ToyGoalEnv(cfg.num_envs, NET_CONFIGS[cfg.net].encoder_input, seed=cfg.seed + rank)
-        return envs, (lambda obs, infos, starts: toy_expert(obs, infos))
+        return envs, (lambda obs, infos, previous: toy_expert(obs, infos))
     from huma.rl.simenv import make_sim_envs
 
     return make_sim_envs(args.episodes, cfg.num_envs, seed=cfg.seed + 1000 * rank, crowd=args.crowd,

@@ -35,13 +35,17 @@ class PolicyExpert:
         self.envs, self.name = envs, name
         self.policies = [make_policy(name, **kwargs) for _ in range(envs.num_envs)]
 
-    def __call__(self, obs: dict, infos: list[dict], starts: np.ndarray) -> np.ndarray:
+    def __call__(self, obs: dict, infos: list[dict], previous: np.ndarray) -> np.ndarray:
+        """Label every env's state. The expert is told the executed previous action: under DAgger
+        the student chose it, and the teacher's near-tie rule keeps the action the robot took,
+        which is also what the student sees; keeping its own unseen last label instead would
+        make the label depend on something the student cannot observe."""
         actions = np.empty(len(self.policies), np.int64)
         for i, policy in enumerate(self.policies):
-            if starts[i]:
+            if previous[i] < 0:
                 env = self.envs.envs[i]
                 policy.reset({"episode": env.world.episode, "config": env.config})
-            a = policy.act({k: v[i] for k, v in obs.items()}, infos[i])
+            a = policy.act({**{k: v[i] for k, v in obs.items()}, "last_action": int(previous[i])}, infos[i])
             if a not in RL_ACTIONS:
                 raise HumaError(f"expert {self.name!r} chose {a!r}, outside the RL actions {[x.name for x in RL_ACTIONS]}")
             actions[i] = int(a)

@@ -131,8 +131,10 @@ def privileged_tensors(infos: list[dict], device: torch.device) -> tuple[torch.T
 # --------------------------------------------------------------------------------------------
 
 
-Behaviour = Callable[[torch.Tensor, dict, list[dict], torch.Tensor], tuple[torch.Tensor, torch.Tensor | None]]
-"""(policy logits, obs, infos, masks) -> (actions to execute, expert labels or None)."""
+Behaviour = Callable[[torch.Tensor, dict, list[dict], np.ndarray], tuple[torch.Tensor, torch.Tensor | None]]
+"""(policy logits, obs, infos, previous) -> (actions to execute, expert labels or None).
+
+``previous`` (N,): the action executed before this observation, −1 at an episode start."""
 
 
 class Collector:
@@ -176,7 +178,8 @@ class Collector:
                 break
             depth, goal, prev, masks = st.last()
             out = self.net(depth, goal, prev, masks, self.hidden)
-            actions, labels = behaviour(out.logits, self.obs, self.infos, masks)
+            previous = torch.where(masks > 0, prev, -1).cpu().numpy()
+            actions, labels = behaviour(out.logits, self.obs, self.infos, previous)
             logprobs = Categorical(logits=out.logits).log_prob(actions)
             num, fut = privileged_tensors(self.infos, self.device) if self.want_privileged else (None, None)
             self.obs, rewards, dones, self.infos = self.envs.step(actions.cpu().numpy())
@@ -214,7 +217,7 @@ class Collector:
 def sample_actions(generator: torch.Generator) -> Behaviour:
     """The PPO behaviour: sample a ~ π(·|s) with a seeded generator."""
 
-    def behaviour(logits: torch.Tensor, obs: dict, infos: list[dict], masks: torch.Tensor):
+    def behaviour(logits: torch.Tensor, obs: dict, infos: list[dict], previous: np.ndarray):
         probs = F.softmax(logits, -1)
         return torch.multinomial(probs, 1, generator=generator).squeeze(-1), None
 
