@@ -17,3 +17,12 @@ def test_bad_arguments_are_one_line_errors(tmp_path, capsys):
     assert "--layouts: expected START:END" in capsys.readouterr().err
     assert main(["vlm", "eval", "--data", str(tmp_path / "none.jsonl"), "--model", "m"]) == 2
     assert "no such dataset file" in capsys.readouterr().err
+
+
+def test_train_reads_every_data_file_and_names_a_missing_one(tmp_path, capsys):
+    first = tmp_path / "a.jsonl"
+    first.write_text("")
+    missing = tmp_path / "b.jsonl"
+    assert main(["vlm", "train", "--model", "m", "--data", str(first), str(missing), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "b.jsonl" in err and err.count("\n") == 1

@@ -54,7 +54,7 @@ def _train(args: argparse.Namespace) -> int:
     from huma.reasoning.train import LoraSettings, TrainConfig, train
 
     _set_threads(args.threads)
-    samples = load_dataset(args.data, args.style)
+    samples = [s for path in args.data for s in load_dataset(path, args.style)]
     if args.tasks:
         wanted = set(args.tasks.split(","))
         samples = [s for s in samples if s.task.value in wanted]
@@ -155,7 +155,9 @@ def register(subparsers) -> None:
 
     p = commands.add_parser("train", help="LoRA (paper defaults) or full fine-tuning on an SFT dataset")
     p.add_argument("--model", required=True, help="base model directory (or a locally cached repo id)")
-    p.add_argument("--data", required=True, help="train.jsonl (huma schema) or a SNEI/MUSON-style file")
+    p.add_argument("--data", required=True, nargs="+",
+                   help="train.jsonl (huma schema) or SNEI/MUSON-style file(s); several are concatenated, e.g. "
+                        "teacher-driven and hybrid-driven data (DAgger)")
     p.add_argument("--style", default="huma", choices=["huma", "snei", "muson"])
     p.add_argument("--tasks", help="comma-separated task filter, e.g. action,full")
     p.add_argument("--out", required=True, help="output directory (checkpoints, adapter/ or model/); reruns resume")
