@@ -71,6 +71,10 @@ def add_policy_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--window", type=int, default=None, help="huma: PSC_W window W")
     p.add_argument("--plan-length", type=int, default=None, help="huma/vlm: actions per plan n")
     p.add_argument("--modality", default=None, help="huma/vlm: fused-image input setting")
+    p.add_argument("--stuck-turns", default=None,
+                   help="huma: also ask the reasoner after this many turns in place in a row (default 36; off)")
+    p.add_argument("--stuck-steps", default=None,
+                   help="huma: also ask it after this many steps without getting closer to the goal (default 40; off)")
 
 
 def policy_spec_from_args(args):
@@ -84,7 +88,7 @@ def policy_spec_from_args(args):
             kw["deterministic"] = False
     if args.policy in ("huma", "vlm"):
         for key in ("checkpoint", "reasoner", "model", "adapter", "base_url", "timing", "latency", "theta",
-                    "window", "plan_length", "modality"):
+                    "window", "plan_length", "modality", "stuck_turns", "stuck_steps"):
             v = getattr(args, key)
             if v is not None:
                 kw[key] = v

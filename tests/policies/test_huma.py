@@ -242,3 +242,49 @@ def test_teacher_keeps_the_executed_action_the_caller_reports():
     assert expected[F] != expected[L]  # a near-tie that the previous action decides
     for executed in (F, L):
         assert teacher.act({**obs, "last_action": int(executed)}, info) == expected[executed]
+
+
+class Spinner(Forward):
+    name = "spinner"
+
+    def act(self, obs, info):
+        self.calls += 1
+        return L
+
+
+def stuck_hybrid(fast, reasoner, **cfg):
+    p = HumaPolicy(fast, reasoner, HumaConfig(switch=SwitchConfig(theta=0.8, window=5), **cfg))
+    p.reset({})
+    return p
+
+
+def test_a_full_circle_in_place_asks_the_reasoner_with_no_person_near():
+    r = FakeReasoner(format_plan([F] * 8))
+    p = stuck_hybrid(Spinner(), r, stuck_steps=None)
+    got = drive(p, [5.0] * 44)  # the switch never fires
+    assert got[:36] == [L] * 36 and r.calls == 1
+    # the plan runs to its end although PSC_W = 1 (no recovery drop), then RL spins again
+    assert got[36:] == [F] * 8
+    assert p.episode_stats()["vlm_stuck_calls"] == 1 and p.queue.drops["exhausted"] == 1
+    assert p.queue.turns_in_place == 0
+
+
+def test_no_progress_to_the_goal_asks_the_reasoner():
+    r = FakeReasoner(format_plan([R] * 2))
+    p = stuck_hybrid(Forward(), r, stuck_turns=None, stuck_steps=10)
+    got = drive(p, [5.0] * 11)  # obs() keeps the goal 5 m away
+    assert r.calls == 1 and got[-1] == R
+    closer = [p.act({**obs(5.0), "pointgoal": np.array([4.0 - 0.1 * k, 0.0], np.float32)}, {}) for k in range(20)]
+    assert r.calls == 1 and closer[2:] == [F] * 18  # getting closer never triggers it
+
+
+def test_the_stuck_trigger_can_be_switched_off():
+    r = FakeReasoner(format_plan([F] * 8))
+    p = stuck_hybrid(Spinner(), r, stuck_turns=None, stuck_steps=None)
+    assert drive(p, [5.0] * 100) == [L] * 100 and r.calls == 0
+    paper = make_huma_policy(reasoner="teacher", stuck_turns="off", stuck_steps="0")
+    assert paper.config.stuck_turns is None and paper.config.stuck_steps is None
+    with pytest.raises(HumaError, match="--stuck-steps"):
+        make_huma_policy(reasoner="teacher", stuck_steps="soon")
+    with pytest.raises(HumaError, match="huma only"):
+        make_vlm_policy(reasoner="teacher", stuck_turns=36)

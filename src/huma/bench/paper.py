@@ -26,7 +26,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from huma.bench.runner import PolicySpec
@@ -58,13 +58,18 @@ class Run:
         """``<set>/<policy>-<hash of the recipe>``: equal recipes share one folder whatever their labels.
 
         The recipe includes digests of the weights the run loads (``weights_digests``), so a
-        retrained checkpoint or reasoner never reuses the old weights' episodes.
+        retrained checkpoint or reasoner never reuses the old weights' episodes, and for the
+        hybrid its default settings, so a changed default rule never does either.
         """
         recipe = {"policy": self.spec.name, "kwargs": self.spec.kwargs, "limit": self.limit, "world": list(self.world)}
         weights = weights_digests(self.spec)
         if weights:
             recipe["weights"] = weights
-        recipe = json.dumps(recipe, sort_keys=True)
+        if self.spec.name == "huma":
+            from huma.policies.huma import HumaConfig
+
+            recipe["defaults"] = asdict(HumaConfig())
+        recipe = json.dumps(recipe, sort_keys=True, default=str)
         return f"{self.set_name}/{self.spec.name}-{hashlib.sha1(recipe.encode()).hexdigest()[:10]}"
 
 
@@ -255,13 +260,22 @@ def plan_length_table(s: BenchSettings) -> Table:
                      ("n", *METRICS, "VLM calls", "VLM steps %"), s.ablation_episodes, "teacher reasoner, freeze")
 
 
+PAPER_TRIGGER = {"stuck_turns": "off", "stuck_steps": "off"}
+
+
 def trigger_table(s: BenchSettings) -> Table:
-    items = [({"trigger": "PSC_W < 0.80 (W = 5)"}, huma_spec(s, "huma freeze", TEACHER), ())]
-    for r in (1.0, 1.5):
-        items.append(({"trigger": f"closest human < {r:.1f} m"},
-                      huma_spec(s, f"huma distance<{r:.1f}", TEACHER, trigger="distance", trigger_radius=r), ()))
-    return _ablation(s, "trigger", "Ablation: trigger", items, ("trigger", *METRICS, "VLM calls", "VLM steps %"),
-                     s.ablation_episodes, "teacher reasoner, freeze")
+    """The person trigger (PSC_W or distance), each with and without huma's stuck trigger."""
+    items = []
+    for label, kw in (("PSC_W < 0.80 (W = 5)", {}),
+                      ("closest human < 1.0 m", {"trigger": "distance", "trigger_radius": 1.0}),
+                      ("closest human < 1.5 m", {"trigger": "distance", "trigger_radius": 1.5})):
+        for stuck, extra in (("yes", {}), ("no (the paper)", PAPER_TRIGGER)):
+            name = "huma freeze" if not kw and not extra else f"huma {label} stuck={stuck}"
+            items.append(({"trigger": label, "stuck trigger": stuck}, huma_spec(s, name, TEACHER, **kw, **extra), ()))
+    return _ablation(s, "trigger", "Ablation: trigger", items,
+                     ("trigger", "stuck trigger", *METRICS, "VLM calls", "VLM steps %"), s.ablation_episodes,
+                     "teacher reasoner, freeze; the stuck trigger also asks the reasoner after a full circle "
+                     "turned in place or 40 steps without getting closer to the goal (docs/hybrid.md)")
 
 
 ABLATIONS = ("theta", "timing", "modality", "plan_length", "trigger")

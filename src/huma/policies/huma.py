@@ -7,6 +7,13 @@ Every step (paper section 3):
    the hand-back is smooth (the action it would have taken is discarded while a plan runs, and
    the executed RL-space action is fed back as its previous action);
 3. when PSC_W < θ and no plan is queued or pending, the reasoner is asked for an n-action plan;
+   so it is, beyond the paper, when the robot is **stuck**: it has turned in place
+   ``stuck_turns`` times in a row (36 × 10° = a full circle), or the point-goal distance has
+   not come 5 cm below its minimum so far for ``stuck_steps`` steps (40 = 10 s). The RL
+   policy times out on a quarter of the val episodes, turning on the spot or circling a room
+   (docs/rl.md), and being stuck is a moment that matters as much as a close person. Such a
+   plan is not dropped by the recovery rule (no person is involved), and the stuck counters
+   start again from zero;
 4. the plan is executed from the queue (``huma.policies.plan_queue``: recovery / unsafe /
    exhausted drops, the STOP rule); otherwise the fast policy's action is executed.
 
@@ -37,6 +44,7 @@ from huma.reasoning.plan import PlanStatus
 from huma.reasoning.reasoner import ImagePromptReasoner
 
 TRIGGERS = ("psc_w", "distance")
+PROGRESS_M = 0.05  # the stuck trigger's "closer to the goal" margin
 
 
 @dataclass(frozen=True)
@@ -51,6 +59,8 @@ class HumaConfig:
     timing: TimingMode = TimingMode.FREEZE
     latency: LatencyModel = field(default_factory=LatencyModel)
     timeout_s: float | None = None
+    stuck_turns: int | None = 36  # stuck trigger: turns in place in a row (None: off)
+    stuck_steps: int | None = 40  # stuck trigger: steps without getting closer to the goal (None: off)
 
     def __post_init__(self) -> None:
         if self.trigger not in TRIGGERS:
@@ -59,6 +69,10 @@ class HumaConfig:
             raise HumaError(f"--plan-length must be >= 1, got {self.plan_length}")
         if self.timeout_s is not None and self.timeout_s <= 0:
             raise HumaError(f"timeout must be > 0 s, got {self.timeout_s}")
+        if self.stuck_turns is not None and self.stuck_turns < 1:
+            raise HumaError(f"--stuck-turns must be >= 1 (or off), got {self.stuck_turns}")
+        if self.stuck_steps is not None and self.stuck_steps < 1:
+            raise HumaError(f"--stuck-steps must be >= 1 (or off), got {self.stuck_steps}")
 
     def make_trigger(self):
         if self.trigger == "distance":
@@ -96,12 +110,15 @@ class HumaPolicy:
         self.trigger.reset()
         self.queue.clear()
         self.pending: tuple[Action, ...] | None = None
+        self.pending_recovers = True  # False for a plan the stuck trigger asked for
+        self.closest_goal, self.since_progress = float("inf"), 0
         self.wait = 0
         self.cooldown = 0
         self.steps = 0
         self.vlm_steps = 0
         self.wait_steps = 0
         self.calls = 0
+        self.stuck_calls = 0
         self.fallbacks = 0
         self.truncated = 0
         self.call_seconds: list[float] = []
@@ -168,13 +185,29 @@ class HumaPolicy:
             _sync_previous_action(self.fast, action)
         return action
 
+    def _stuck(self, goal_distance: float) -> bool:
+        """The stuck trigger (module docstring, step 3): a full circle in place, or no progress."""
+        if goal_distance < self.closest_goal - PROGRESS_M:
+            self.closest_goal, self.since_progress = goal_distance, 0
+        else:
+            self.since_progress += 1
+        c = self.config
+        return (c.stuck_turns is not None and self.queue.turns_in_place >= c.stuck_turns) or (
+            c.stuck_steps is not None and self.since_progress >= c.stuck_steps)
+
     def act(self, obs: dict, info: dict) -> Action:
         switch_on = self.trigger.update(float(np.asarray(obs["closest_human"]).reshape(-1)[0]))
         fast_action = self.fast.act(obs, info)
+        stuck = self._stuck(float(np.asarray(obs["pointgoal"]).reshape(-1)[0]))
         if self.cooldown:
             self.cooldown -= 1
-        elif switch_on and self.pending is None and not self.queue:
+        elif (switch_on or stuck) and self.pending is None and not self.queue:
+            if not switch_on:  # the stuck trigger: fresh counters, no recovery drop
+                self.stuck_calls += 1
+                self.queue.turns_in_place = 0
+                self.since_progress = 0
             self._request(obs, info)
+            self.pending_recovers = switch_on
         if self.pending is not None:
             if self.wait > 0:
                 self.wait -= 1
@@ -182,7 +215,7 @@ class HumaPolicy:
                     self.wait_steps += 1
                     return self._emit(Action.PAUSE, "wait")
                 return self._emit(fast_action, "rl")
-            self.queue.load(self.pending)
+            self.queue.load(self.pending, drop_on_recovery=self.pending_recovers)
             self.pending = None
         planned = self.queue.next_action(obs, switch_on)
         if planned is not None:
@@ -197,6 +230,7 @@ class HumaPolicy:
         """Per-episode counters merged into each ``episodes.jsonl`` row by ``run_episode``."""
         stats = {
             "vlm_calls": self.calls,
+            "vlm_stuck_calls": self.stuck_calls,
             "vlm_step_share": self.vlm_steps / self.steps if self.steps else 0.0,
             "vlm_ms_per_call": 1000.0 * float(np.mean(self.call_seconds)) if self.call_seconds else None,
             "vlm_fallbacks": self.fallbacks,
@@ -233,8 +267,18 @@ HUMA_KEYS = (
     "plan_length", "modality", "deterministic",
     # settings beyond the CLI flags (the benchmark's ablations)
     "fast_policy", "trigger", "trigger_radius", "radius", "comparison", "recover_steps", "unsafe_clearance",
-    "timeout",
+    "timeout", "stuck_turns", "stuck_steps",
 )
+
+
+def _count_or_off(flag: str, value) -> int | None:
+    """A stuck-trigger count, or 0 / "off" / None to switch that condition off (the paper's rule)."""
+    if value is None or str(value).lower() in ("0", "off", "none"):
+        return None
+    try:
+        return int(value)
+    except ValueError:
+        raise HumaError(f"{flag}: expected a count or 'off', got {value!r}") from None
 
 
 def make_huma_policy(**kw) -> HumaPolicy:
@@ -269,6 +313,8 @@ def make_huma_policy(**kw) -> HumaPolicy:
         timing=TimingMode.parse(get("timing", "freeze")),
         latency=LatencyModel.parse(get("latency", "default"), reasoner_name),
         timeout_s=kw.get("timeout"),
+        stuck_turns=_count_or_off("--stuck-turns", kw.get("stuck_turns", HumaConfig.stuck_turns)),
+        stuck_steps=_count_or_off("--stuck-steps", kw.get("stuck_steps", HumaConfig.stuck_steps)),
     )
     fast_name = get("fast_policy", "rl")
     if fast_name in ("huma", "vlm"):

@@ -81,6 +81,7 @@ class PlanQueue:
         self.max_depth = max_depth
         self.actions: deque[Action] = deque()
         self.streak = 0
+        self.drop_on_recovery = True
         self.turns_in_place = 0
         self.spun = False
         self.drops: Counter[str] = Counter()
@@ -89,10 +90,12 @@ class PlanQueue:
     def __len__(self) -> int:
         return len(self.actions)
 
-    def load(self, actions) -> None:
-        """Start a new plan (replacing any queued one)."""
+    def load(self, actions, drop_on_recovery: bool = True) -> None:
+        """Start a new plan (replacing any queued one); ``drop_on_recovery=False`` exempts it
+        from the recovery rule (a plan the hybrid's stuck trigger asked for, no person near)."""
         self.actions = deque(Action(int(a)) for a in actions)
         self.streak = 0
+        self.drop_on_recovery = drop_on_recovery
 
     def clear(self) -> None:
         """Forget the plan and the counters (a new episode)."""
@@ -120,7 +123,7 @@ class PlanQueue:
             return None
         c = self.config
         self.streak = 0 if switch_on else self.streak + 1
-        if c.recover_steps is not None and self.streak >= c.recover_steps:
+        if c.recover_steps is not None and self.drop_on_recovery and self.streak >= c.recover_steps:
             self._drop(DropReason.RECOVERED)
             return None
         if (

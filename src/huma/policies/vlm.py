@@ -100,7 +100,7 @@ class HoldPolicy:
 
 
 VLM_KEYS = ("reasoner", "model", "adapter", "base_url", "timing", "latency", "plan_length", "modality", "timeout")
-HUMA_ONLY_KEYS = ("checkpoint", "theta", "window", "deterministic")
+HUMA_ONLY_KEYS = ("checkpoint", "theta", "window", "deterministic", "stuck_turns", "stuck_steps")
 
 
 def make_vlm_policy(**kw):
@@ -127,6 +127,8 @@ def make_vlm_policy(**kw):
         timing=timing,
         latency=LatencyModel.parse(kw.get("latency") or "default", name),
         timeout_s=kw.get("timeout"),
+        stuck_turns=None,  # the reasoner is asked every n steps anyway
+        stuck_steps=None,
     )
     reasoner = make_reasoner(name, kw.get("model"), kw.get("adapter"), kw.get("base_url"), plan_length,
                              kw.get("modality"))
