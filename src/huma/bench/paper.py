@@ -269,12 +269,13 @@ def trigger_table(s: BenchSettings) -> Table:
     for label, kw in (("PSC_W < 0.80 (W = 5)", {}),
                       ("closest human < 1.0 m", {"trigger": "distance", "trigger_radius": 1.0}),
                       ("closest human < 1.5 m", {"trigger": "distance", "trigger_radius": 1.5})):
-        for stuck, extra in (("yes", {}), ("no (the paper)", PAPER_TRIGGER)):
+        for stuck, extra in (("yes", {}), ("no", PAPER_TRIGGER)):
             name = "huma freeze" if not kw and not extra else f"huma {label} stuck={stuck}"
             items.append(({"trigger": label, "stuck trigger": stuck}, huma_spec(s, name, TEACHER, **kw, **extra), ()))
     return _ablation(s, "trigger", "Ablation: trigger", items,
                      ("trigger", "stuck trigger", *METRICS, "VLM calls", "VLM steps %"), s.ablation_episodes,
-                     "teacher reasoner, freeze; the stuck trigger also asks the reasoner after a full circle "
+                     "teacher reasoner, freeze; the stuck trigger (huma, beyond the paper; PSC_W without it is the "
+                     "paper's rule) also asks the reasoner after a full circle "
                      "turned in place or 40 steps without getting closer to the goal (docs/hybrid.md)")
 
 
