@@ -61,6 +61,9 @@ def add_policy_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--policy", choices=POLICY_NAMES, default="astar")
     p.add_argument("--checkpoint", default=None, help="RL checkpoint (default: the shipped one)")
     p.add_argument("--sample", action="store_true", help="RL: sample actions instead of argmax")
+    p.add_argument("--escape-stuck", action="store_true",
+                   help="RL: argmax, but sample 8 actions whenever the robot is stuck (a full circle in place "
+                        "or 40 steps without getting closer to the goal)")
     p.add_argument("--reasoner", default=None, help="huma/vlm: teacher | transformers | openai | shipped")
     p.add_argument("--model", default=None, help="reasoner model directory or served model name")
     p.add_argument("--adapter", default=None, help="PEFT LoRA adapter directory")
@@ -86,6 +89,8 @@ def policy_spec_from_args(args):
             kw["checkpoint"] = args.checkpoint
         if args.sample:
             kw["deterministic"] = False
+        if args.escape_stuck:
+            kw["escape_stuck"] = True
     if args.policy in ("huma", "vlm"):
         for key in ("checkpoint", "reasoner", "model", "adapter", "base_url", "timing", "latency", "theta",
                     "window", "plan_length", "modality", "stuck_turns", "stuck_steps"):

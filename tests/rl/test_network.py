@@ -142,3 +142,41 @@ def test_each_aux_head_loss_falls_on_a_fixed_batch(head):
     # Falcon's scaling: 0.1·sigmoid(loss) per head, bounded by 0.1.
     total = heads.total(heads.losses(features, num, future))
     assert 0.05 <= total.item() <= 0.1
+
+
+def test_escape_stuck_samples_eight_actions_once_no_progress_is_made(tiny):
+    from huma.policies.stuck import StuckConfig
+
+    torch.manual_seed(0)
+    net = rl.PointNavNet(tiny)
+    with torch.no_grad():
+        net.actor.weight.zero_()
+        net.actor.bias.copy_(torch.tensor([0.0, 0.1, 0.0, 0.0]))  # argmax FORWARD, softmax nearly flat
+    policy = rl.RLPolicy(net, deterministic=True, seed=3, escape_stuck=StuckConfig(turns=None, steps=10))
+    got = [policy.act(_obs(0), {}) for _ in range(10 + rl.ESCAPE_STEPS + 2)]  # the goal never gets closer
+    assert got[:10] == [Action.FORWARD] * 10  # step 10 is the 10th without progress
+    assert len(set(got[10:10 + rl.ESCAPE_STEPS])) > 1  # sampled
+    assert got[10 + rl.ESCAPE_STEPS:] == [Action.FORWARD] * 2  # argmax again, counting afresh from step 10
+    plain = rl.RLPolicy(net, deterministic=True)
+    assert [plain.act(_obs(0), {}) for _ in range(30)] == [Action.FORWARD] * 30
+
+
+def test_stuck_detector_counts_turns_and_progress():
+    from huma.policies.stuck import StuckConfig, StuckDetector
+
+    d = StuckDetector(StuckConfig(turns=3, steps=4))
+    for _ in range(3):
+        d.observe(5.0)
+        d.executed(Action.LEFT)
+    assert d.stuck and d.turns_in_place == 3
+    d.restart()
+    assert not d.stuck
+    for k in range(4):
+        d.observe(5.0 - 0.1 * k)  # closer by 10 cm a step: progress
+        d.executed(Action.FORWARD)
+    assert not d.stuck
+    for _ in range(4):
+        d.observe(4.7)
+    assert d.stuck
+    with pytest.raises(HumaError, match="turns"):
+        StuckConfig(turns=0)

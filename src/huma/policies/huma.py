@@ -40,11 +40,11 @@ from huma.bench.switch import DistanceTrigger, PscWindowSwitch, SwitchConfig
 from huma.bench.timing import LatencyModel, TimingMode, latency_steps
 from huma.errors import HumaError
 from huma.policies.plan_queue import PlanQueue, QueueConfig
+from huma.policies.stuck import StuckConfig, StuckDetector
 from huma.reasoning.plan import PlanStatus
 from huma.reasoning.reasoner import ImagePromptReasoner
 
 TRIGGERS = ("psc_w", "distance")
-PROGRESS_M = 0.05  # the stuck trigger's "closer to the goal" margin
 
 
 @dataclass(frozen=True)
@@ -102,6 +102,7 @@ class HumaPolicy:
         self.config = config
         self.trigger = trigger if trigger is not None else config.make_trigger()
         self.queue = PlanQueue(config.queue)
+        self.stuck = StuckDetector(StuckConfig(turns=config.stuck_turns, steps=config.stuck_steps))
         self.dt = 0.25
         self._reset_episode()
 
@@ -111,7 +112,7 @@ class HumaPolicy:
         self.queue.clear()
         self.pending: tuple[Action, ...] | None = None
         self.pending_recovers = True  # False for a plan the stuck trigger asked for
-        self.closest_goal, self.since_progress = float("inf"), 0
+        self.stuck.reset()
         self.wait = 0
         self.cooldown = 0
         self.steps = 0
@@ -180,32 +181,24 @@ class HumaPolicy:
         self.control = control
         self.last_action = action
         self.queue.executed(action)
+        self.stuck.executed(action)
         if control != "rl":
             self.vlm_steps += 1
             _sync_previous_action(self.fast, action)
         return action
 
-    def _stuck(self, goal_distance: float) -> bool:
-        """The stuck trigger (module docstring, step 3): a full circle in place, or no progress."""
-        if goal_distance < self.closest_goal - PROGRESS_M:
-            self.closest_goal, self.since_progress = goal_distance, 0
-        else:
-            self.since_progress += 1
-        c = self.config
-        return (c.stuck_turns is not None and self.queue.turns_in_place >= c.stuck_turns) or (
-            c.stuck_steps is not None and self.since_progress >= c.stuck_steps)
-
     def act(self, obs: dict, info: dict) -> Action:
         switch_on = self.trigger.update(float(np.asarray(obs["closest_human"]).reshape(-1)[0]))
         fast_action = self.fast.act(obs, info)
-        stuck = self._stuck(float(np.asarray(obs["pointgoal"]).reshape(-1)[0]))
+        self.stuck.observe(float(np.asarray(obs["pointgoal"]).reshape(-1)[0]))
+        stuck = self.stuck.stuck
         if self.cooldown:
             self.cooldown -= 1
         elif (switch_on or stuck) and self.pending is None and not self.queue:
             if not switch_on:  # the stuck trigger: fresh counters, no recovery drop
                 self.stuck_calls += 1
-                self.queue.turns_in_place = 0
-                self.since_progress = 0
+                self.stuck.restart()
+                self.queue.turns_in_place = 0  # the spinning rule counts afresh too
             self._request(obs, info)
             self.pending_recovers = switch_on
         if self.pending is not None:

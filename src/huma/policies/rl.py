@@ -30,6 +30,7 @@ from torch import nn
 
 from huma.actions import NUM_RL_ACTIONS, Action
 from huma.errors import HumaError
+from huma.policies.stuck import StuckConfig, StuckDetector
 
 MAX_HUMANS = 6
 FUTURE_CORNERS = 5
@@ -413,20 +414,30 @@ def obs_to_tensors(obs: dict, device: torch.device | str = "cpu") -> tuple[torch
     return depth, goal
 
 
+ESCAPE_STEPS = 8  # sampled actions per escape (chosen on a selection set, docs/rl.md)
+
+
 class RLPolicy:
     """A trained :class:`PointNavNet` behind the ``Policy`` protocol (one env) and a batched form.
 
     ``deterministic=False`` samples actions, as Falcon's evaluator does; ``True`` takes the argmax.
+    ``escape_stuck`` (a :class:`~huma.policies.stuck.StuckConfig`, argmax only) samples the next
+    ``ESCAPE_STEPS`` actions whenever the robot is stuck: an argmax policy can lock into turning
+    on the spot or circling for the rest of an episode, which a few samples break (docs/rl.md).
     The policy keeps its LSTM state and previous action between ``act`` calls; ``reset`` starts a
-    new episode (start token, zero state).
+    new episode (start token, zero state) and reseeds the sampler from the episode, so sampled
+    runs do not depend on which worker ran which episode.
     """
 
     name = "rl"
 
     def __init__(self, net: PointNavNet, deterministic: bool = False, seed: int = 0,
-                 device: torch.device | str = "cpu"):
+                 device: torch.device | str = "cpu", escape_stuck: StuckConfig | None = None):
         self.net = net.to(device).eval()
         self.deterministic = deterministic
+        self.seed = seed
+        self.stuck = StuckDetector(escape_stuck) if escape_stuck is not None else None
+        self.escape_left = 0
         self.device = torch.device(device)
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
         self._hidden = net.initial_hidden(1, self.device)
@@ -435,45 +446,66 @@ class RLPolicy:
 
     @classmethod
     def load(cls, path: str | Path | None = None, deterministic: bool = False, seed: int = 0,
-             device: torch.device | str = "cpu") -> "RLPolicy":
+             device: torch.device | str = "cpu", escape_stuck: StuckConfig | None = None) -> "RLPolicy":
         """Load inference weights (``default_checkpoint_path()`` when ``path`` is None)."""
         from huma.rl.checkpoint import load_inference
 
         net = load_inference(path or default_checkpoint_path())
-        return cls(net, deterministic=deterministic, seed=seed, device=device)
+        return cls(net, deterministic=deterministic, seed=seed, device=device, escape_stuck=escape_stuck)
 
     def reset(self, env_info: dict | None = None) -> None:
         self._hidden.zero_()
         self._prev.zero_()
         self._mask.zero_()
+        self.escape_left = 0
+        if self.stuck is not None:
+            self.stuck.reset()
+        episode = (env_info or {}).get("episode")
+        if episode is not None:
+            from huma.sim.env import episode_seed
+
+            self.generator.manual_seed(episode_seed(self.seed, episode))
 
     @torch.inference_mode()
     def act(self, obs: dict, info: dict | None = None) -> Action:
         batched = {k: np.asarray(obs[k])[None] for k in ("depth", "pointgoal")}
-        action = int(self.act_batch(batched, self._prev, self._mask, self._hidden)[0])
+        if self.stuck is not None:
+            self.stuck.observe(float(np.asarray(obs["pointgoal"]).reshape(-1)[0]))
+            if self.escape_left == 0 and self.stuck.stuck:
+                self.escape_left = ESCAPE_STEPS
+                self.stuck.restart()
+        sample = not self.deterministic or self.escape_left > 0
+        self.escape_left = max(0, self.escape_left - 1)
+        action = int(self.act_batch(batched, self._prev, self._mask, self._hidden, sample=sample)[0])
         self._prev.fill_(action)
         self._mask.fill_(1.0)
+        if self.stuck is not None:
+            self.stuck.executed(Action(action))
         return Action(action)
 
     @torch.inference_mode()
     def act_batch(self, obs: dict, prev_actions: torch.Tensor, masks: torch.Tensor,
-                  hidden: torch.Tensor) -> np.ndarray:
-        """Actions for N envs; ``hidden`` (N, 2L, H) is updated in place."""
+                  hidden: torch.Tensor, sample: bool | None = None) -> np.ndarray:
+        """Actions for N envs; ``hidden`` (N, 2L, H) is updated in place. ``sample`` overrides
+        the policy's own choice between a softmax sample and the argmax."""
         depth, goal = obs_to_tensors(obs, self.device)
         out = self.net(depth, goal, prev_actions, masks, hidden)
         hidden.copy_(out.hidden)
-        if self.deterministic:
-            actions = out.logits.argmax(-1)
-        else:
+        if sample is None:
+            sample = not self.deterministic
+        if sample:
             actions = torch.multinomial(F.softmax(out.logits, -1), 1, generator=self.generator).squeeze(-1)
+        else:
+            actions = out.logits.argmax(-1)
         return actions.cpu().numpy()
 
 
 def make_rl_policy(checkpoint: str | Path | None = None, deterministic: bool = True, seed: int = 0,
-                   device: torch.device | str = "cpu") -> RLPolicy:
+                   device: torch.device | str = "cpu", escape_stuck: bool = False) -> RLPolicy:
     """``make_policy("rl", ...)``: the shipped weights unless ``checkpoint`` names other ones.
 
-    ``huma eval`` takes the argmax by default and samples with ``--sample`` (Falcon's evaluator
-    samples).
+    ``huma eval`` takes the argmax by default, samples with ``--sample`` (Falcon's evaluator
+    samples), and with ``--escape-stuck`` takes the argmax but samples its way out when stuck.
     """
-    return RLPolicy.load(checkpoint, deterministic=deterministic, seed=seed, device=device)
+    return RLPolicy.load(checkpoint, deterministic=deterministic, seed=seed, device=device,
+                         escape_stuck=StuckConfig() if escape_stuck else None)
