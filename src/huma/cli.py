@@ -84,6 +84,9 @@ def policy_spec_from_args(args):
     from huma.bench.runner import PolicySpec
 
     kw: dict = {}
+    if args.escape_stuck and args.policy != "rl":
+        raise HumaError(f"--escape-stuck applies to --policy rl only (the hybrid has its own stuck trigger), "
+                        f"not {args.policy!r}")
     if args.policy == "rl":
         if args.checkpoint:
             kw["checkpoint"] = args.checkpoint
