@@ -7,8 +7,11 @@ actions wanted. Beyond the paper, the telemetry can also carry the **next global
 (distance and bearing in the robot frame): a deployed stack has a map and a global planner
 (nav2's global plan, ``huma ros --use-map``), and the teacher's first action follows that
 geodesic path around walls, which neither the fused frame nor the Euclidean goal vector shows.
-Without a map the line says so and the model steers by the goal bearing;
-``build_prompt(path_line=False)`` writes the paper's telemetry alone. ``Task`` names the category-specific prompts of the five SNEI dimensions
+Without a map the line says so and the model steers by the goal bearing. Also beyond the
+paper, the **people line** names the nearest tracked people (distance, bearing and how they
+move): a single frame shows where a person is but not where they are going, and the teacher's
+answer in a close encounter depends on that (``people_text``).
+``build_prompt(path_line=False, people_line=False)`` writes the paper's telemetry alone. ``Task`` names the category-specific prompts of the five SNEI dimensions
 (perception, prediction, reasoning, action, explanation) plus ``FULL``, the five-part answer
 that the reasoner's *reasoning* mode produces. The *action-only* mode uses ``Task.ACTION``.
 """
@@ -17,6 +20,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import Enum
+
+import numpy as np
 
 from huma.actions import Action
 from huma.reasoning.fuse import FuseConfig, legend
@@ -63,6 +68,11 @@ _QUESTIONS = {
 
 # Bearings within this of straight ahead read "ahead" in the text (the A* follower's 15° cone).
 AHEAD_RAD = 0.26
+# The people line lists at most this many tracked people, nearest first, within this range.
+PEOPLE_LISTED = 2
+PEOPLE_RANGE_M = 6.0
+# Speeds (m/s) below this read "standing"; velocity components below it in magnitude are ignored.
+MOTION_EPS_MPS = 0.15
 
 
 def side_word(angle_rad: float) -> str:
@@ -74,6 +84,48 @@ def side_word(angle_rad: float) -> str:
 
 
 @dataclass(frozen=True)
+class TrackedPerson:
+    """One person in the robot frame (x forward, y left): position (m) and velocity (m/s)."""
+
+    x: float
+    y: float
+    vx: float
+    vy: float
+
+    @property
+    def distance_m(self) -> float:
+        return float(np.hypot(self.x, self.y))
+
+    def motion(self) -> str:
+        """"standing", or "approaching" / "moving away" / "passing", then "moving left" / "moving right".
+
+        Approach is the velocity component along the line of sight; left/right is the sideways
+        component in the robot frame, the direction the robot would have to dodge.
+        """
+        if np.hypot(self.vx, self.vy) < MOTION_EPS_MPS:
+            return "standing"
+        radial = (self.vx * self.x + self.vy * self.y) / max(self.distance_m, 1e-6)
+        words = ["approaching" if radial < -MOTION_EPS_MPS else "moving away" if radial > MOTION_EPS_MPS else "passing"]
+        if abs(self.vy) >= MOTION_EPS_MPS:
+            words.append("moving left" if self.vy > 0 else "moving right")
+        return ", ".join(words)
+
+    def text(self) -> str:
+        bearing = float(np.arctan2(self.y, self.x))
+        return f"{self.distance_m:.2f} m at {bearing:+.2f} rad ({side_word(bearing)}), {self.motion()}"
+
+
+def people_text(people: tuple[TrackedPerson, ...] | None) -> str:
+    """The people line: the nearest ``PEOPLE_LISTED`` people within ``PEOPLE_RANGE_M``."""
+    if people is None:
+        return "People: not tracked."
+    near = sorted((p for p in people if p.distance_m <= PEOPLE_RANGE_M), key=lambda p: p.distance_m)
+    if not near:
+        return f"People: none within {PEOPLE_RANGE_M:.0f} m."
+    return "People: " + "; ".join(p.text() for p in near[:PEOPLE_LISTED]) + "."
+
+
+@dataclass(frozen=True)
 class Telemetry:
     """Per-step numbers the prompt reports (``pointgoal`` and ``closest_human`` of the env).
 
@@ -81,6 +133,7 @@ class Telemetry:
     (None when no map or planner is known). ``last_action``: the action the robot executed last
     (None at the start of an episode, or when the caller does not say); beyond the paper, it
     tells the reasoner what it would be continuing (the teacher keeps it on near-ties).
+    ``people``: tracked people in the robot frame (None when no tracker is known).
     """
 
     goal_distance_m: float
@@ -89,8 +142,9 @@ class Telemetry:
     path_distance_m: float | None = None
     path_angle_rad: float | None = None
     last_action: Action | None = None
+    people: tuple[TrackedPerson, ...] | None = None
 
-    def text(self, path_line: bool = True) -> str:
+    def text(self, path_line: bool = True, people_line: bool = True) -> str:
         side = "left" if self.goal_angle_rad > 0 else "right" if self.goal_angle_rad < 0 else "straight ahead"
         human = (
             "none visible"
@@ -101,17 +155,17 @@ class Telemetry:
             f"Goal: {self.goal_distance_m:.2f} m away at {self.goal_angle_rad:+.2f} rad ({side}). "
             f"Closest human: {human}."
         )
-        if not path_line:
-            return text
-        if self.path_distance_m is None or self.path_angle_rad is None:
-            text = f"{text} Path: no map, steer by the goal bearing."
-        else:
-            text = (
-                f"{text} Path: next waypoint {self.path_distance_m:.2f} m at {self.path_angle_rad:+.2f} rad "
-                f"({side_word(self.path_angle_rad)})."
-            )
-        last = "none" if self.last_action is None else f"[{Action(self.last_action).name}]"
-        return f"{text} Last action: {last}."
+        if path_line:
+            if self.path_distance_m is None or self.path_angle_rad is None:
+                text = f"{text} Path: no map, steer by the goal bearing."
+            else:
+                text = (
+                    f"{text} Path: next waypoint {self.path_distance_m:.2f} m at {self.path_angle_rad:+.2f} rad "
+                    f"({side_word(self.path_angle_rad)})."
+                )
+            last = "none" if self.last_action is None else f"[{Action(self.last_action).name}]"
+            text = f"{text} Last action: {last}."
+        return f"{text} {people_text(self.people)}" if people_line else text
 
 
 @dataclass(frozen=True)
@@ -128,10 +182,12 @@ def build_prompt(
     task: Task = Task.ACTION,
     fuse_config: FuseConfig = FuseConfig(),
     path_line: bool = True,
+    people_line: bool = True,
 ) -> Prompt:
     """System = robot role + image legend (matching the fused image) + ``RULES``; user = telemetry + question.
 
-    ``path_line=False`` leaves out the global-path line (the paper's telemetry alone).
+    ``path_line=False`` leaves out the global-path and last-action lines, ``people_line=False``
+    the people line; both off give the paper's telemetry alone.
     """
     if n_actions < 1:
         raise ValueError(f"n_actions: expected >= 1, got {n_actions}")
@@ -140,5 +196,5 @@ def build_prompt(
         f"The image is the robot's forward view. {legend(fuse_config)}\n{RULES}"
     )
     question = _QUESTIONS[Task(task)].format(n=n_actions)
-    user = f"{telemetry.text(path_line)} Actions wanted: {n_actions}.\n{question}"
+    user = f"{telemetry.text(path_line, people_line)} Actions wanted: {n_actions}.\n{question}"
     return Prompt(system=system, user=user)

@@ -33,7 +33,7 @@ from huma.actions import Action, last_action_from_obs
 from huma.errors import HumaError
 from huma.reasoning.fuse import FuseConfig, fuse
 from huma.reasoning.plan import Plan, parse_plan
-from huma.reasoning.prompt import Prompt, Task, Telemetry, build_prompt
+from huma.reasoning.prompt import Prompt, Task, Telemetry, TrackedPerson, build_prompt
 
 
 class ReasonerError(HumaError, ValueError):
@@ -56,7 +56,8 @@ class ReasonerConfig:
     mode: Mode = Mode.ACTION
     n_actions: int = 8
     fuse: FuseConfig = field(default_factory=FuseConfig)
-    path_line: bool = True  # False: the paper's telemetry without the global-path waypoint
+    path_line: bool = True  # False: no global-path waypoint and last action (the paper's telemetry)
+    people_line: bool = True  # False: no tracked-people line (the paper's telemetry)
 
 
 @dataclass(frozen=True)
@@ -87,10 +88,37 @@ def path_point_from_world(state) -> tuple[float, float]:
     return float(np.hypot(*(point - state.robot_position))), float(heading_error(state, point))
 
 
-def telemetry_from_obs(obs: Mapping[str, Any], info: Mapping[str, Any] | None = None) -> Telemetry:
-    """Read ``pointgoal`` [rho m, phi rad], ``closest_human`` (100 = none) and the path waypoint.
+def tracked_people(obs: Mapping[str, Any], info: Mapping[str, Any] | None = None) -> tuple[TrackedPerson, ...] | None:
+    """People in the robot frame: ``obs["people"]`` or the tracker fields of ``info``; None if neither.
 
-    The waypoint is ``obs["path_point"]`` when given, else computed from ``info["world"]``.
+    ``obs["people"]`` is (K, 4) [x forward, y left, vx, vy] in the robot frame, for a deployment
+    with its own tracker. Otherwise ``info["human_positions"]`` / ``info["human_velocities"]``
+    (world frame) are rotated by ``info["robot_position"]`` / ``info["robot_yaw"]``: the
+    simulator's info and the ROS node's (its people topic, velocities by finite differences)
+    both carry them.
+    """
+    if "people" in obs:
+        rows = np.asarray(obs["people"], dtype=np.float64)
+        if rows.size and (rows.ndim != 2 or rows.shape[1] != 4):
+            raise ReasonerError(f"observation['people']: expected (K, 4) [x, y, vx, vy] in the robot frame, got shape {rows.shape}")
+        return tuple(TrackedPerson(*map(float, r)) for r in rows.reshape(-1, 4))
+    keys = ("human_positions", "human_velocities", "robot_position", "robot_yaw")
+    if info is None or any(k not in info for k in keys):
+        return None
+    c, s = np.cos(info["robot_yaw"]), np.sin(info["robot_yaw"])
+    to_robot = np.array([[c, s], [-s, c]])
+    positions = np.asarray(info["human_positions"], dtype=np.float64).reshape(-1, 2)
+    velocities = np.asarray(info["human_velocities"], dtype=np.float64).reshape(-1, 2)
+    rel = (positions - np.asarray(info["robot_position"], dtype=np.float64)) @ to_robot.T
+    vel = velocities @ to_robot.T
+    return tuple(TrackedPerson(float(p[0]), float(p[1]), float(v[0]), float(v[1])) for p, v in zip(rel, vel))
+
+
+def telemetry_from_obs(obs: Mapping[str, Any], info: Mapping[str, Any] | None = None) -> Telemetry:
+    """Read ``pointgoal`` [rho m, phi rad], ``closest_human`` (100 = none), the path waypoint and people.
+
+    The waypoint is ``obs["path_point"]`` when given, else computed from ``info["world"]``;
+    people come from ``tracked_people``.
     """
     if "pointgoal" not in obs:
         raise ReasonerError("observation: missing 'pointgoal' ([distance m, angle rad])")
@@ -107,7 +135,7 @@ def telemetry_from_obs(obs: Mapping[str, Any], info: Mapping[str, Any] | None = 
     elif info is not None and info.get("world") is not None:
         path = path_point_from_world(info["world"])
     return Telemetry(float(goal[0]), float(goal[1]), human, path_distance_m=path[0], path_angle_rad=path[1],
-                     last_action=last_action_from_obs(obs))
+                     last_action=last_action_from_obs(obs), people=tracked_people(obs, info))
 
 
 _EXPLANATION = re.compile(r"^[\s*#\-]*explanation\s*\**\s*:\s*(.*)", re.IGNORECASE | re.MULTILINE | re.DOTALL)
@@ -143,7 +171,7 @@ class ImagePromptReasoner(Reasoner):
         telemetry = telemetry_from_obs(obs, info)
         image = fuse(obs.get("depth"), obs["pointgoal"], obs.get("rgb"), self.config.fuse)
         c = self.config
-        return image, build_prompt(telemetry, c.n_actions, c.mode.task, c.fuse, c.path_line)
+        return image, build_prompt(telemetry, c.n_actions, c.mode.task, c.fuse, c.path_line, c.people_line)
 
     @abc.abstractmethod
     def complete(self, image: np.ndarray, prompt: Prompt, task: Task | None = None) -> Completion:

@@ -60,6 +60,7 @@ class MakeDataConfig:
     driver: str = "teacher"
     driver_model: str | None = None  # the driving hybrid's reasoner directory (None: the shipped one)
     driver_checkpoint: str | None = None  # the driving hybrid's RL weights (None: the shipped ones)
+    people_line: bool = True  # the prompt's tracked-people line (``prompt.people_text``)
 
     def __post_init__(self) -> None:
         if self.driver not in DRIVERS:
@@ -134,10 +135,11 @@ def moment_samples(config: MakeDataConfig, root: Path, key: str, scene: str, epi
                                "closest_human_m": round(telemetry.closest_human_m, 3),
                                "path_distance_m": round(telemetry.path_distance_m, 3),
                                "path_angle_rad": round(telemetry.path_angle_rad, 4),
-                               "last_action": None if telemetry.last_action is None else telemetry.last_action.name}})  # fmt: skip
+                               "last_action": None if telemetry.last_action is None else telemetry.last_action.name,
+                               "people": [[round(v, 3) for v in (p.x, p.y, p.vx, p.vy)] for p in telemetry.people or ()]}})  # fmt: skip
     samples = []
     for task in config.tasks:
-        prompt = build_prompt(telemetry, config.n_actions, task, config.fuse)
+        prompt = build_prompt(telemetry, config.n_actions, task, config.fuse, people_line=config.people_line)
         samples.append(Sample(id=f"{key}-{task.value}", image=image_path.resolve(), system=prompt.system,
                               user=prompt.user, answer=texts[task], task=task, plan=tuple(plan), scene=scene,
                               meta=dict(meta)))  # fmt: skip

@@ -1,0 +1,87 @@
+"""The tracked-people line of the prompt and the prompt card of a model directory."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from huma.reasoning import Telemetry, build_prompt
+from huma.reasoning.prompt import TrackedPerson, people_text
+from huma.reasoning.reasoner import ReasonerError, tracked_people
+
+
+@pytest.mark.parametrize(
+    "person, words",
+    [
+        (TrackedPerson(2.0, 0.0, -0.5, 0.0), "approaching"),
+        (TrackedPerson(2.0, 0.0, 0.5, 0.0), "moving away"),
+        (TrackedPerson(2.0, 0.0, 0.0, 0.5), "passing, moving left"),
+        (TrackedPerson(2.0, 2.0, -0.4, -0.4), "approaching, moving right"),
+        (TrackedPerson(2.0, 0.0, 0.05, -0.05), "standing"),
+    ],
+)
+def test_motion_words(person, words):
+    assert person.motion() == words
+
+
+def test_people_text_lists_the_two_nearest_within_range():
+    assert people_text(None) == "People: not tracked."
+    assert people_text(()) == "People: none within 6 m."
+    assert people_text((TrackedPerson(7.0, 0.0, 0.0, 0.0),)) == "People: none within 6 m."
+    far, near, middle = TrackedPerson(5.0, 0.0, 0, 0), TrackedPerson(0.0, 1.2, 0, 0), TrackedPerson(-2.0, 0.0, 0, 0)
+    text = people_text((far, near, middle))
+    assert text == ("People: 1.20 m at +1.57 rad (left), standing; "
+                    "2.00 m at +3.14 rad (behind left), standing.")
+
+
+def test_prompt_has_the_people_line_unless_switched_off():
+    tel = Telemetry(3.0, 0.1, 1.5, people=(TrackedPerson(1.5, 0.0, -0.4, 0.0),))
+    assert "People: 1.50 m at +0.00 rad (ahead), approaching." in build_prompt(tel, 8).user
+    assert "People:" not in build_prompt(tel, 8, people_line=False).user
+    paper = build_prompt(tel, 8, path_line=False, people_line=False).user
+    assert paper.startswith("Goal: 3.00 m away at +0.10 rad (left). Closest human: 1.50 m. Actions wanted: 8.")
+
+
+def test_people_come_from_the_tracker_fields_in_the_robot_frame():
+    # robot at (1, 1) facing +y; a person 2 m ahead of it walking towards it
+    info = {"robot_position": np.array([1.0, 1.0]), "robot_yaw": math.pi / 2,
+            "human_positions": np.array([[1.0, 3.0]]), "human_velocities": np.array([[0.0, -0.5]])}
+    (person,) = tracked_people({}, info)
+    assert (person.x, person.y, person.vx, person.vy) == pytest.approx((2.0, 0.0, -0.5, 0.0))
+    assert person.motion() == "approaching"
+    assert tracked_people({}, {"robot_position": np.zeros(2)}) is None
+    assert tracked_people({}, None) is None
+
+
+def test_people_from_the_observation_win_and_bad_shapes_are_named():
+    info = {"robot_position": np.zeros(2), "robot_yaw": 0.0,
+            "human_positions": np.array([[5.0, 0.0]]), "human_velocities": np.zeros((1, 2))}
+    (person,) = tracked_people({"people": [[1.0, -1.0, 0.0, 0.3]]}, info)
+    assert (person.x, person.y) == (1.0, -1.0)
+    assert tracked_people({"people": np.zeros((0, 4))}, info) == ()
+    with pytest.raises(ReasonerError, match=r"observation\['people'\]: expected \(K, 4\)"):
+        tracked_people({"people": [[1.0, 2.0]]}, info)
+
+
+def test_prompt_card_sets_the_lines_a_model_was_trained_with(tmp_path, tiny_dir):
+    import shutil
+
+    from huma.reasoning.backends.transformers_backend import TransformersConfig, TransformersReasoner, prompt_card
+
+    assert prompt_card(tmp_path) == {}
+    model = tmp_path / "model"
+    shutil.copytree(tiny_dir, model)
+    (model / "huma_prompt.json").write_text(json.dumps({"people_line": False}))
+    reasoner = TransformersReasoner(TransformersConfig(str(model)))
+    assert reasoner.config.people_line is False and reasoner.config.path_line is True
+    _, prompt = reasoner.build_inputs({"pointgoal": [2.0, 0.0], "depth": np.ones((32, 32, 1), np.float32)},
+                                      {"robot_position": np.zeros(2), "robot_yaw": 0.0,
+                                       "human_positions": np.array([[1.0, 0.0]]), "human_velocities": np.zeros((1, 2))})
+    assert "People:" not in prompt.user
+    (model / "huma_prompt.json").write_text('{"people_line": "yes"}')
+    with pytest.raises(ReasonerError, match="huma_prompt.json: expected an object with boolean keys"):
+        prompt_card(model)
+    (model / "huma_prompt.json").write_text("{")
+    with pytest.raises(ReasonerError, match="huma_prompt.json: not valid JSON"):
+        prompt_card(model)
