@@ -80,6 +80,16 @@ def test_make_data_writes_schema_and_resumes(tmp_path):
     assert (tmp_path / "train.jsonl").read_bytes() == before
     record = json.loads(before.splitlines()[0])
     assert {"episode", "switch", "telemetry", "plan", "messages"} <= set(record)
+    assert all(len(p) == 4 for p in record["telemetry"]["people"])
+    assert " People: " in action[0].user
+
+
+def test_make_data_can_leave_the_people_line_out(tmp_path):
+    cfg = MakeDataConfig(out=str(tmp_path), layouts=(0, 1), episodes_per_layout=1, max_steps=10, ordinary_share=1.0,
+                         tasks=(Task.ACTION,), test_fraction=0.0, people_line=False)  # fmt: skip
+    make_data(cfg, progress=False)
+    samples = load_jsonl(tmp_path / "train.jsonl")
+    assert samples and not any("People:" in s.user for s in samples)
 
 
 def test_hybrid_driver_records_the_hybrids_own_states(tmp_path):

@@ -37,6 +37,7 @@ def _make_data(args: argparse.Namespace) -> int:
         n_actions=args.n_actions, tasks=tuple(Task(t) for t in args.tasks.split(",")), max_steps=args.max_steps,
         rgb=args.rgb or Modality(args.modality).needs_rgb, seed=args.seed, fuse=FuseConfig(modality=Modality(args.modality)),
         driver=args.driver, driver_model=args.driver_model, driver_checkpoint=args.driver_checkpoint,
+        people_line=not args.no_people_line,
     )  # fmt: skip
     print(json.dumps(make_data(config), indent=1))
     return 0
@@ -151,6 +152,8 @@ def register(subparsers) -> None:
                    help="who drives the roll-outs: the teacher, or the hybrid itself (DAgger for the reasoner)")
     p.add_argument("--driver-model", help="--driver huma: the reasoner directory (default: the shipped reasoner)")
     p.add_argument("--driver-checkpoint", help="--driver huma: the RL weights (default: the shipped policy)")
+    p.add_argument("--no-people-line", action="store_true",
+                   help="leave the tracked-people line out of the prompts (write huma_prompt.json into the trained model to match)")
     p.set_defaults(func=_make_data)
 
     p = commands.add_parser("train", help="LoRA (paper defaults) or full fine-tuning on an SFT dataset")
