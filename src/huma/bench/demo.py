@@ -4,13 +4,16 @@ Runs the HUMA hybrid (the shipped RL policy plus the shipped reasoner) on the bu
 episodes beside the RL policy alone, prints the metrics table, and writes a video of the first
 episode whose caption says who is in control (RL or VLM), PSC_W and the queued plan, with the
 last fused VLM image as a fourth panel.
+
+Each run starts afresh: the demo takes about half a minute, and results left in ``--out`` by an
+older version (other weights, other rules) would otherwise be printed as if they were new.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from huma.bench.runner import PolicySpec, evaluate, summarize
+from huma.bench.runner import RESULTS_FILE, PolicySpec, evaluate, summarize
 from huma.bench.sets import load_episode_set
 from huma.bench.tables import markdown_table
 from huma.config import WorldConfig
@@ -26,6 +29,7 @@ def run_demo(args) -> int:
     policies = [spec.build() for spec in DEMO_METHODS]  # fail before any episode if one is missing
     table = []
     for spec in DEMO_METHODS:
+        (out / spec.display / RESULTS_FILE).unlink(missing_ok=True)
         rows = evaluate(spec, episodes, config, out / spec.display, workers=args.workers)
         table.append({"method": spec.display, **summarize(rows)})
     print(markdown_table(table, COLUMNS))
