@@ -35,11 +35,11 @@ def test_people_text_lists_the_two_nearest_within_range():
                     "2.00 m at +3.14 rad (behind left), standing.")
 
 
-def test_prompt_has_the_people_line_unless_switched_off():
+def test_prompt_has_the_people_line_when_asked():
     tel = Telemetry(3.0, 0.1, 1.5, people=(TrackedPerson(1.5, 0.0, -0.4, 0.0),))
-    assert "People: 1.50 m at +0.00 rad (ahead), approaching." in build_prompt(tel, 8).user
-    assert "People:" not in build_prompt(tel, 8, people_line=False).user
-    paper = build_prompt(tel, 8, path_line=False, people_line=False).user
+    assert "People: 1.50 m at +0.00 rad (ahead), approaching." in build_prompt(tel, 8, people_line=True).user
+    assert "People:" not in build_prompt(tel, 8).user
+    paper = build_prompt(tel, 8, path_line=False).user
     assert paper.startswith("Goal: 3.00 m away at +0.10 rad (left). Closest human: 1.50 m. Actions wanted: 8.")
 
 
@@ -67,21 +67,26 @@ def test_people_from_the_observation_win_and_bad_shapes_are_named():
 def test_prompt_card_sets_the_lines_a_model_was_trained_with(tmp_path, tiny_dir):
     import shutil
 
-    from huma.reasoning.backends.transformers_backend import TransformersConfig, TransformersReasoner, prompt_card
+    from huma.reasoning.backends.transformers_backend import TransformersConfig, TransformersReasoner
+    from huma.reasoning.card import PromptCardError, card_from_user_texts, prompt_card, write_prompt_card
 
-    assert prompt_card(tmp_path) == {}
+    assert prompt_card(tmp_path) == {} and prompt_card(None) == {}
     model = tmp_path / "model"
     shutil.copytree(tiny_dir, model)
-    (model / "huma_prompt.json").write_text(json.dumps({"people_line": False}))
+    write_prompt_card(model, {"people_line": True, "path_line": False})
     reasoner = TransformersReasoner(TransformersConfig(str(model)))
-    assert reasoner.config.people_line is False and reasoner.config.path_line is True
+    assert reasoner.config.people_line is True and reasoner.config.path_line is False
     _, prompt = reasoner.build_inputs({"pointgoal": [2.0, 0.0], "depth": np.ones((32, 32, 1), np.float32)},
                                       {"robot_position": np.zeros(2), "robot_yaw": 0.0,
                                        "human_positions": np.array([[1.0, 0.0]]), "human_velocities": np.zeros((1, 2))})
-    assert "People:" not in prompt.user
+    assert "People: 1.00 m at +0.00 rad (ahead), standing." in prompt.user and "Path:" not in prompt.user
+    assert card_from_user_texts(["Goal: x. Path: y. Last action: none. People: z.", "Goal: x. Path: y."]) == \
+        {"path_line": True, "people_line": False}
     (model / "huma_prompt.json").write_text('{"people_line": "yes"}')
-    with pytest.raises(ReasonerError, match="huma_prompt.json: expected an object with boolean keys"):
+    with pytest.raises(PromptCardError, match="huma_prompt.json: expected an object with boolean keys"):
         prompt_card(model)
+    with pytest.raises(ReasonerError, match="huma_prompt.json"):
+        TransformersReasoner(TransformersConfig(str(model)))
     (model / "huma_prompt.json").write_text("{")
-    with pytest.raises(ReasonerError, match="huma_prompt.json: not valid JSON"):
+    with pytest.raises(PromptCardError, match="huma_prompt.json: not valid JSON"):
         prompt_card(model)

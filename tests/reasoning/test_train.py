@@ -1,3 +1,5 @@
+import json
+
 import pytest
 
 pytest.importorskip("peft", reason="the [vlm] extra (peft) is not installed")
@@ -75,6 +77,9 @@ def test_full_finetune_saves_model_dir(tiny_dir, tmp_path):
     assert result.summary["trainable_params"] == sum(p.numel() for p in {id(p): p for p in result.model.parameters()}.values())
     reasoner = TransformersReasoner(TransformersConfig(str(tmp_path / "full/model"), max_new_tokens=4))
     assert reasoner.complete(samples[0].load_image(), Prompt("", "x")).completion_tokens <= 4
+    # the samples' prompts carry neither the path nor the people line, and the model says so
+    assert json.loads((tmp_path / "full/model/huma_prompt.json").read_text()) == {"path_line": False, "people_line": False}
+    assert reasoner.config.path_line is False
 
 
 def test_adapter_for_another_base_is_a_clear_error(tiny_dir, tmp_path):

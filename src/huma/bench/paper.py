@@ -74,9 +74,11 @@ class Run:
 
 
 def _digest(path: str) -> str:
-    """First 12 hex digits of the SHA-1 of a file, or of a folder's weight files; 'missing' if absent."""
+    """First 12 hex digits of the SHA-1 of a file, or of a folder's weight files and prompt card; 'missing' if absent."""
+    from huma.reasoning.card import PROMPT_CARD
+
     p = Path(path)
-    files = sorted(p.glob("*.safetensors")) if p.is_dir() else [p] if p.is_file() else []
+    files = sorted([*p.glob("*.safetensors"), *p.glob(PROMPT_CARD)]) if p.is_dir() else [p] if p.is_file() else []
     if not files:
         return "missing"
     return _digest_files(tuple((str(f), f.stat().st_size, f.stat().st_mtime_ns) for f in files))

@@ -11,7 +11,7 @@ Without a map the line says so and the model steers by the goal bearing. Also be
 paper, the **people line** names the nearest tracked people (distance, bearing and how they
 move): a single frame shows where a person is but not where they are going, and the teacher's
 answer in a close encounter depends on that (``people_text``).
-``build_prompt(path_line=False, people_line=False)`` writes the paper's telemetry alone. ``Task`` names the category-specific prompts of the five SNEI dimensions
+``build_prompt(path_line=False)`` writes the paper's telemetry alone, ``people_line=True`` adds the people line. ``Task`` names the category-specific prompts of the five SNEI dimensions
 (perception, prediction, reasoning, action, explanation) plus ``FULL``, the five-part answer
 that the reasoner's *reasoning* mode produces. The *action-only* mode uses ``Task.ACTION``.
 """
@@ -144,7 +144,7 @@ class Telemetry:
     last_action: Action | None = None
     people: tuple[TrackedPerson, ...] | None = None
 
-    def text(self, path_line: bool = True, people_line: bool = True) -> str:
+    def text(self, path_line: bool = True, people_line: bool = False) -> str:
         side = "left" if self.goal_angle_rad > 0 else "right" if self.goal_angle_rad < 0 else "straight ahead"
         human = (
             "none visible"
@@ -182,12 +182,12 @@ def build_prompt(
     task: Task = Task.ACTION,
     fuse_config: FuseConfig = FuseConfig(),
     path_line: bool = True,
-    people_line: bool = True,
+    people_line: bool = False,
 ) -> Prompt:
     """System = robot role + image legend (matching the fused image) + ``RULES``; user = telemetry + question.
 
-    ``path_line=False`` leaves out the global-path and last-action lines, ``people_line=False``
-    the people line; both off give the paper's telemetry alone.
+    ``path_line=False`` leaves out the global-path and last-action lines, ``people_line=True``
+    adds the people line; ``path_line=False`` alone gives the paper's telemetry.
     """
     if n_actions < 1:
         raise ValueError(f"n_actions: expected >= 1, got {n_actions}")

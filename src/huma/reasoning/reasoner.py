@@ -57,7 +57,7 @@ class ReasonerConfig:
     n_actions: int = 8
     fuse: FuseConfig = field(default_factory=FuseConfig)
     path_line: bool = True  # False: no global-path waypoint and last action (the paper's telemetry)
-    people_line: bool = True  # False: no tracked-people line (the paper's telemetry)
+    people_line: bool = False  # True: the tracked-people line; a model's prompt card decides
 
 
 @dataclass(frozen=True)

@@ -60,7 +60,7 @@ class MakeDataConfig:
     driver: str = "teacher"
     driver_model: str | None = None  # the driving hybrid's reasoner directory (None: the shipped one)
     driver_checkpoint: str | None = None  # the driving hybrid's RL weights (None: the shipped ones)
-    people_line: bool = True  # the prompt's tracked-people line (``prompt.people_text``)
+    people_line: bool = True  # the prompt's tracked-people line (``prompt.people_text``); training records it in the card
 
     def __post_init__(self) -> None:
         if self.driver not in DRIVERS:

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from huma.reasoning import qwen
+from huma.reasoning.card import card_from_user_texts, write_prompt_card
 from huma.reasoning.data import Sample
 from huma.reasoning.prompt import Prompt
 
@@ -234,6 +235,7 @@ def train(config: TrainConfig, samples: list[Sample], progress: bool = True) -> 
             _save_checkpoint(out, model, optimizer, scheduler, step + 1, config)
     model.eval()
     saved = save_result(model, processor, out, config)
+    write_prompt_card(saved, card_from_user_texts([s.user for s in samples]))
     summary = {"steps": total, "resumed_from": start, "trainable_params": trainable, "first_loss": losses[0] if losses else None,
                "last_loss": losses[-1] if losses else None, "seconds": time.perf_counter() - began, "saved": str(saved)}  # fmt: skip
     (out / "train_summary.json").write_text(json.dumps(summary, indent=1))

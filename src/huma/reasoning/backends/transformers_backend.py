@@ -5,40 +5,22 @@ action-only mode generation stops as soon as n action tokens have been written (
 ``max_new_tokens``); in reasoning mode it runs to ``<|im_end|>``. An optional PEFT LoRA
 adapter is applied on top, merged into the weights or kept separate.
 
-A model directory may hold ``huma_prompt.json`` (``{"path_line": true, "people_line": false}``):
-the telemetry lines the model was trained with. The backend follows it, so a model never sees
-a prompt line it was not trained on (keys left out keep the caller's ``ReasonerConfig``).
+The prompt lines follow the model's card (``huma.reasoning.card``): the model directory's, then
+the adapter's, over the caller's ``ReasonerConfig``.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from huma.reasoning import qwen
+from huma.reasoning.card import PromptCardError, prompt_card
 from huma.reasoning.plan import parse_plan
 from huma.reasoning.prompt import Prompt, Task
 from huma.reasoning.reasoner import Completion, ImagePromptReasoner, ReasonerConfig, ReasonerError
-
-PROMPT_CARD = "huma_prompt.json"
-PROMPT_CARD_KEYS = ("path_line", "people_line")
-
-
-def prompt_card(model_dir: Path) -> dict[str, bool]:
-    """The prompt lines a model directory declares (empty when it has no ``huma_prompt.json``)."""
-    path = Path(model_dir) / PROMPT_CARD
-    if not path.is_file():
-        return {}
-    try:
-        card = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ReasonerError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-    if not isinstance(card, dict) or any(k not in PROMPT_CARD_KEYS or not isinstance(v, bool) for k, v in card.items()):
-        raise ReasonerError(f"{path}: expected an object with boolean keys among {', '.join(PROMPT_CARD_KEYS)}, got {card!r}")
-    return card
 
 
 @dataclass(frozen=True)
@@ -82,7 +64,11 @@ class TransformersReasoner(ImagePromptReasoner):
         self.backend = backend
         self.device = _resolve_device(backend.device)
         model_dir: Path = qwen.resolve_model_dir(backend.model)
-        super().__init__(replace(config, **prompt_card(model_dir)))
+        try:
+            card = {**prompt_card(model_dir), **prompt_card(backend.adapter)}
+        except PromptCardError as exc:
+            raise ReasonerError(str(exc)) from None
+        super().__init__(replace(config, **card))
         self.model_dir = model_dir
         self.processor = qwen.load_processor(model_dir)
         model = qwen.load_model(model_dir, self.device, backend.dtype)
