@@ -11,9 +11,12 @@ Without a map the line says so and the model steers by the goal bearing. Also be
 paper, the **people line** names the nearest tracked people (distance, bearing and how they
 move): a single frame shows where a person is but not where they are going, and the teacher's
 answer in a close encounter depends on that (``people_text``).
-``build_prompt(path_line=False)`` writes the paper's telemetry alone, ``people_line=True`` adds the people line. ``Task`` names the category-specific prompts of the five SNEI dimensions
-(perception, prediction, reasoning, action, explanation) plus ``FULL``, the five-part answer
-that the reasoner's *reasoning* mode produces. The *action-only* mode uses ``Task.ACTION``.
+``build_prompt(path_line=False)`` writes the paper's telemetry alone; ``people_line=True`` adds
+the people line (a model's prompt card, ``huma.reasoning.card``, says which lines it learnt).
+
+``Task`` names the category-specific prompts of the five SNEI dimensions (perception,
+prediction, reasoning, action, explanation) plus ``FULL``, the five-part answer that the
+reasoner's *reasoning* mode produces. The *action-only* mode uses ``Task.ACTION``.
 """
 
 from __future__ import annotations
