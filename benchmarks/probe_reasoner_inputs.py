@@ -25,34 +25,27 @@ from pathlib import Path
 
 import numpy as np
 
-LAST_ACTIONS = range(-1, 6)  # -1: none, then huma.actions.Action values
+LAST_ACTIONS = (None, "STOP", "FORWARD", "LEFT", "RIGHT", "BACKWARD", "PAUSE")
 NO_PERSON = [20.0, 0.0, 0.0, 0.0]
 
 
-def features(telemetry: dict, last_action: int, people: list, use_last: bool, use_people: bool) -> list[float]:
+def features(telemetry: dict, use_last: bool, use_people: bool) -> list[float]:
+    """One forest input row from a data file's ``telemetry`` object (``simdata.telemetry_record``)."""
     row = [telemetry["goal_distance_m"], telemetry["goal_angle_rad"], min(telemetry["closest_human_m"], 20.0),
            telemetry["path_distance_m"], telemetry["path_angle_rad"]]  # fmt: skip
     if use_last:
-        row += [float(last_action == k) for k in LAST_ACTIONS]
+        row += [float(telemetry["last_action"] == k) for k in LAST_ACTIONS]
     if use_people:
-        near = sorted(people, key=lambda p: np.hypot(p[0], p[1]))[:2]
+        near = sorted(telemetry.get("people", []), key=lambda p: np.hypot(p[0], p[1]))[:2]
         row += [v for p in near for v in p] + NO_PERSON * (2 - len(near))
     return row
 
 
 def load(path: Path) -> tuple[list[dict], list[str]]:
-    from huma.actions import Action
-
-    records, labels = [], []
-    for line in path.read_text().splitlines():
-        r = json.loads(line)
-        if r["task"] != "action":
-            continue
-        t = r["telemetry"]
-        last = -1 if t["last_action"] is None else int(Action[t["last_action"]])
-        records.append({"telemetry": t, "last": last, "people": t.get("people", [])})
-        labels.append(r["plan"][0])
-    return records, labels
+    """The action moments' ``telemetry`` objects and the teacher's first actions."""
+    records = [json.loads(line) for line in path.read_text().splitlines()]
+    actions = [r for r in records if r["task"] == "action"]
+    return [r["telemetry"] for r in actions], [r["plan"][0] for r in actions]
 
 
 INPUTS = {"telemetry": (False, False), "+ last action": (True, False), "+ people": (True, True)}
@@ -61,7 +54,7 @@ INPUTS = {"telemetry": (False, False), "+ last action": (True, False), "+ people
 def fit(records, labels, use_last, use_people):
     from sklearn.ensemble import RandomForestClassifier
 
-    x = [features(r["telemetry"], r["last"], r["people"], use_last, use_people) for r in records]
+    x = [features(r, use_last, use_people) for r in records]
     return RandomForestClassifier(200, min_samples_leaf=2, random_state=0, n_jobs=1).fit(x, labels)
 
 
@@ -78,14 +71,10 @@ class ForestReasoner:
         from huma.actions import Action
         from huma.reasoning.plan import Plan, PlanStatus
         from huma.reasoning.reasoner import ReasonerResult, telemetry_from_obs
+        from huma.reasoning.simdata import telemetry_record
 
-        t = telemetry_from_obs(obs, info)
-        telemetry = {"goal_distance_m": t.goal_distance_m, "goal_angle_rad": t.goal_angle_rad,
-                     "closest_human_m": t.closest_human_m, "path_distance_m": t.path_distance_m,
-                     "path_angle_rad": t.path_angle_rad}  # fmt: skip
-        people = [[p.x, p.y, p.vx, p.vy] for p in t.people or ()]
-        last = -1 if t.last_action is None else int(t.last_action)
-        action = Action[self.forest.predict([features(telemetry, last, people, True, self.use_people)])[0]]
+        telemetry = telemetry_record(telemetry_from_obs(obs, info))
+        action = Action[self.forest.predict([features(telemetry, True, self.use_people)])[0]]
         return ReasonerResult(Plan((action,), PlanStatus.COMPLETE, action.token, 1), action.token, 0.0, 0, 0, None,
                               self.name)  # fmt: skip
 
@@ -124,7 +113,7 @@ def main() -> int:
     forests = {}
     for name, (use_last, use_people) in INPUTS.items():
         forests[name] = fit(train, train_y, use_last, use_people)
-        x = [features(r["telemetry"], r["last"], r["people"], use_last, use_people) for r in test]
+        x = [features(r, use_last, use_people) for r in test]
         print(f"{name:>15}: held-out first-action accuracy {np.mean(forests[name].predict(x) == np.array(test_y)):.3f}")
     if args.closed_loop:
         from huma.bench.sets import load_episode_set

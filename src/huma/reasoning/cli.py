@@ -153,7 +153,7 @@ def register(subparsers) -> None:
     p.add_argument("--driver-model", help="--driver huma: the reasoner directory (default: the shipped reasoner)")
     p.add_argument("--driver-checkpoint", help="--driver huma: the RL weights (default: the shipped policy)")
     p.add_argument("--no-people-line", action="store_true",
-                   help="leave the tracked-people line out of the prompts (write huma_prompt.json into the trained model to match)")
+                   help="leave the tracked-people line out of the prompts (vlm train records which lines its data had)")
     p.set_defaults(func=_make_data)
 
     p = commands.add_parser("train", help="LoRA (paper defaults) or full fine-tuning on an SFT dataset")

@@ -34,7 +34,7 @@ import numpy as np
 from huma.actions import Action
 from huma.reasoning.data import Sample, write_jsonl
 from huma.reasoning.fuse import FuseConfig, fuse
-from huma.reasoning.prompt import Task, build_prompt
+from huma.reasoning.prompt import Task, Telemetry, build_prompt
 from huma.reasoning.reasoner import telemetry_from_obs
 from huma.reasoning.templates import answers
 
@@ -115,6 +115,17 @@ def _write_png(path: Path, rgb: np.ndarray) -> None:
         raise OSError(f"{path}: could not write PNG")
 
 
+def telemetry_record(telemetry: Telemetry) -> dict:
+    """A moment's telemetry as the data file's ``telemetry`` object (people: robot-frame [x, y, vx, vy])."""
+    return {"goal_distance_m": round(telemetry.goal_distance_m, 3),
+            "goal_angle_rad": round(telemetry.goal_angle_rad, 4),
+            "closest_human_m": round(telemetry.closest_human_m, 3),
+            "path_distance_m": None if telemetry.path_distance_m is None else round(telemetry.path_distance_m, 3),
+            "path_angle_rad": None if telemetry.path_angle_rad is None else round(telemetry.path_angle_rad, 4),
+            "last_action": None if telemetry.last_action is None else telemetry.last_action.name,
+            "people": [[round(v, 3) for v in (p.x, p.y, p.vx, p.vy)] for p in telemetry.people or ()]}  # fmt: skip
+
+
 def moment_samples(config: MakeDataConfig, root: Path, key: str, scene: str, episode: str, obs, info, plan,
                    switch: bool, rng: np.random.Generator) -> list[Sample]:  # fmt: skip
     """Save one moment's images; return its samples (one per task)."""
@@ -130,13 +141,7 @@ def moment_samples(config: MakeDataConfig, root: Path, key: str, scene: str, epi
     situation = situation_from_state(info["world"], telemetry.goal_distance_m, telemetry.goal_angle_rad, tuple(plan))
     texts = answers(situation, rng)
     meta.update({"episode": episode, "switch": switch, "n_actions": config.n_actions,
-                 "telemetry": {"goal_distance_m": round(telemetry.goal_distance_m, 3),
-                               "goal_angle_rad": round(telemetry.goal_angle_rad, 4),
-                               "closest_human_m": round(telemetry.closest_human_m, 3),
-                               "path_distance_m": round(telemetry.path_distance_m, 3),
-                               "path_angle_rad": round(telemetry.path_angle_rad, 4),
-                               "last_action": None if telemetry.last_action is None else telemetry.last_action.name,
-                               "people": [[round(v, 3) for v in (p.x, p.y, p.vx, p.vy)] for p in telemetry.people or ()]}})  # fmt: skip
+                 "telemetry": telemetry_record(telemetry)})
     samples = []
     for task in config.tasks:
         prompt = build_prompt(telemetry, config.n_actions, task, config.fuse, people_line=config.people_line)
