@@ -80,13 +80,33 @@ def test_prompt_card_sets_the_lines_a_model_was_trained_with(tmp_path, tiny_dir)
                                       {"robot_position": np.zeros(2), "robot_yaw": 0.0,
                                        "human_positions": np.array([[1.0, 0.0]]), "human_velocities": np.zeros((1, 2))})
     assert "People: 1.00 m at +0.00 rad (ahead), standing." in prompt.user and "Path:" not in prompt.user
-    assert card_from_user_texts(["Goal: x. Path: y. Last action: none. People: z.", "Goal: x. Path: y."]) == \
-        {"path_line": True, "people_line": False}
-    (model / "huma_prompt.json").write_text('{"people_line": "yes"}')
-    with pytest.raises(PromptCardError, match="huma_prompt.json: expected an object with boolean keys"):
-        prompt_card(model)
+    assert card_from_user_texts(["Goal: x. Path: y. Last action: none. People: z. Actions wanted: 1.",
+                                 "Goal: x. Path: y. Actions wanted: 8."]) == \
+        {"path_line": True, "people_line": False, "max_actions": 8}
+    for bad in ('{"people_line": "yes"}', '{"max_actions": 0}', '{"max_actions": true}', '{"n": 1}'):
+        (model / "huma_prompt.json").write_text(bad)
+        with pytest.raises(PromptCardError, match="huma_prompt.json: expected an object with boolean keys"):
+            prompt_card(model)
     with pytest.raises(ReasonerError, match="huma_prompt.json"):
         TransformersReasoner(TransformersConfig(str(model)))
     (model / "huma_prompt.json").write_text("{")
     with pytest.raises(PromptCardError, match="huma_prompt.json: not valid JSON"):
         prompt_card(model)
+
+
+def test_a_model_is_never_asked_for_a_longer_plan_than_it_was_trained_on(tmp_path, tiny_dir):
+    import shutil
+
+    from huma.reasoning.backends.transformers_backend import TransformersConfig, TransformersReasoner
+    from huma.reasoning.card import write_prompt_card
+    from huma.reasoning.reasoner import ReasonerConfig
+
+    model = tmp_path / "model"
+    shutil.copytree(tiny_dir, model)
+    write_prompt_card(model, {"max_actions": 1})
+    obs = {"pointgoal": [2.0, 0.0], "depth": np.ones((32, 32, 1), np.float32)}
+    reasoner = TransformersReasoner(TransformersConfig(str(model)), ReasonerConfig(n_actions=8))
+    assert reasoner.config.n_actions == 1
+    assert "Actions wanted: 1." in reasoner.build_inputs(obs, {})[1].user
+    write_prompt_card(model, {"max_actions": 8})
+    assert TransformersReasoner(TransformersConfig(str(model)), ReasonerConfig(n_actions=4)).config.n_actions == 4

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from huma.reasoning import qwen
-from huma.reasoning.card import PromptCardError, prompt_card
+from huma.reasoning.card import MAX_ACTIONS, PromptCardError, prompt_card
 from huma.reasoning.plan import parse_plan
 from huma.reasoning.prompt import Prompt, Task
 from huma.reasoning.reasoner import Completion, ImagePromptReasoner, ReasonerConfig, ReasonerError
@@ -68,7 +68,8 @@ class TransformersReasoner(ImagePromptReasoner):
             card = {**prompt_card(model_dir), **prompt_card(backend.adapter)}
         except PromptCardError as exc:
             raise ReasonerError(str(exc)) from None
-        super().__init__(replace(config, **card))
+        max_actions = card.pop(MAX_ACTIONS, config.n_actions)
+        super().__init__(replace(config, **card, n_actions=min(config.n_actions, max_actions)))
         self.model_dir = model_dir
         self.processor = qwen.load_processor(model_dir)
         model = qwen.load_model(model_dir, self.device, backend.dtype)
