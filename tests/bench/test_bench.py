@@ -124,7 +124,7 @@ def test_bad_input_fails_in_one_line_before_any_episode(room, tmp_path, capsys, 
 def test_missing_shipped_reasoner_fails_before_any_episode(room, tmp_path, capsys, monkeypatch):
     import huma.policies.vlm as vlm
 
-    monkeypatch.setattr(vlm, "shipped_reasoner_dir", lambda: tmp_path / "none")
+    monkeypatch.setattr(vlm, "shipped_reasoner_dir", lambda policy="vlm": tmp_path / "none")
     out = tmp_path / "r"
     code = main(["bench", "--quick", "--set", str(room[1]), "--no-maps", "--fast-policy", "astar", "--out", str(out)])
     assert code == 2 and "shipped reasoner is missing" in capsys.readouterr().err

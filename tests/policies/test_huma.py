@@ -159,7 +159,7 @@ def test_bad_huma_settings_are_one_line_errors(kw, words):
 def test_missing_shipped_reasoner_is_a_clear_error(monkeypatch, tmp_path):
     import huma.policies.vlm as vlm
 
-    monkeypatch.setattr(vlm, "shipped_reasoner_dir", lambda: tmp_path / "nothing")
+    monkeypatch.setattr(vlm, "shipped_reasoner_dir", lambda policy="vlm": tmp_path / "nothing")
     with pytest.raises(HumaError, match="shipped reasoner is missing"):
         make_huma_policy(fast_policy="astar")
 

@@ -72,13 +72,16 @@ def shipped():
     reasoner.close()
 
 
-def test_shipped_reasoner_is_small_and_complete():
+@pytest.mark.parametrize("policy", ["vlm", "huma"])
+def test_shipped_reasoners_are_small_and_complete(policy):
     from huma.policies.vlm import shipped_reasoner_dir
 
-    root = shipped_reasoner_dir()
+    root = shipped_reasoner_dir(policy)
     for name in ("config.json", "model.safetensors", "tokenizer.json", "processor_config.json"):
         assert (root / name).is_file(), name
     assert sum(p.stat().st_size for p in root.rglob("*") if p.is_file()) <= 25 * 2**20
+    with pytest.raises(HumaError, match="no shipped reasoner for policy 'orca'"):
+        shipped_reasoner_dir("orca")
 
 
 def test_shipped_reasoner_gives_a_complete_plan(shipped):
@@ -88,3 +91,21 @@ def test_shipped_reasoner_gives_a_complete_plan(shipped):
     assert result.plan.status is PlanStatus.COMPLETE, result.raw_text
     assert len(result.plan.actions) == 8 and all(isinstance(a, Action) for a in result.plan.actions)
     assert result.latency_s > 0  # its speed is measured by benchmarks/bench_reasoner.py
+
+
+def test_the_hybrids_shipped_reasoner_reads_the_people_and_answers_one_action():
+    pytest.importorskip("transformers", reason="the shipped reasoner runs on the [vlm] extra (transformers)")
+    from huma.policies.huma import make_huma_policy
+
+    hybrid = make_huma_policy(fast_policy="astar")  # --reasoner shipped, plan length 8 asked
+    reasoner = hybrid.reasoner
+    assert reasoner.model_dir.name == "hybrid_reasoner"
+    assert reasoner.config.n_actions == 1 and reasoner.config.people_line and reasoner.config.path_line
+    rng = np.random.default_rng(0)
+    obs = {**OBS, "depth": rng.uniform(0.0, 1.0, (64, 64, 1)).astype(np.float32), "path_point": [1.0, 0.8],
+           "people": [[1.0, 0.2, -0.5, 0.0]]}
+    user = reasoner.build_inputs(obs, {})[1].user
+    assert "People: 1.02 m at +0.20 rad (ahead), approaching" in user and "Actions wanted: 1." in user
+    result = reasoner.reason(obs)
+    assert result.plan.status is PlanStatus.COMPLETE and len(result.plan.actions) == 1, result.raw_text
+    reasoner.close()

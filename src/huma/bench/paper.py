@@ -103,7 +103,7 @@ def weights_digests(spec: PolicySpec) -> dict:
         from huma.policies.vlm import shipped_reasoner_dir
 
         reasoner = kw.get("reasoner") or "shipped"
-        model = shipped_reasoner_dir() if reasoner == "shipped" else kw.get("model") if reasoner == "transformers" else None
+        model = shipped_reasoner_dir(spec.name) if reasoner == "shipped" else kw.get("model") if reasoner == "transformers" else None
         if model:
             out["reasoner"] = _digest(str(model))
         if kw.get("adapter"):
@@ -198,7 +198,8 @@ def main_table(s: BenchSettings) -> Table:
             rows.append(({"method": spec.display, "set": es.name},
                          Run(spec, es.name, _cap(s.vlm_episodes if slow else None, s.limit))))
     note = "" if s.reasoner is None or s.reasoner == TEACHER or s.vlm_episodes is None else (
-        f"Rows with the shipped reasoner (vlm, huma) use {s.vlm_episodes} evenly spaced episodes per set.")
+        f"Rows with a shipped reasoner (vlm: the general one, n-action plans; huma: the hybrid's, one action "
+        f"per call) use {s.vlm_episodes} evenly spaced episodes per set.")
     if s.reasoner == TEACHER:
         note = "Run with --reasoner teacher: the vlm row is the teacher replanning every n steps."
     return Table("main", "Main table (the shape of HUMA's Table 1)", tuple(rows), (), note)
@@ -253,7 +254,7 @@ def modality_table(s: BenchSettings) -> Table | None:
               (("rgb", True),) if m.needs_rgb else ()) for m in Modality]
     return _ablation(s, "modality", "Ablation: reasoner input setting", items,
                      ("input", "SR", "H-Coll", "SPL", "ms/call", "VLM calls"), s.modality_episodes,
-                     "shipped reasoner, freeze, θ = 0.8")
+                     "the hybrid's shipped reasoner (trained on depth_jet_arrow only), freeze, θ = 0.8")
 
 
 def plan_length_table(s: BenchSettings) -> Table:

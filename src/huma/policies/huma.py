@@ -316,5 +316,5 @@ def make_huma_policy(**kw) -> HumaPolicy:
     if fast_kw and fast_name != "rl":
         raise HumaError(f"{', '.join(fast_kw)} apply to the rl fast policy only, not {fast_name!r}")
     reasoner = make_reasoner(reasoner_name, kw.get("model"), kw.get("adapter"), kw.get("base_url"), plan_length,
-                             kw.get("modality"))
+                             kw.get("modality"), policy="huma")
     return HumaPolicy(make_policy(fast_name, **fast_kw), reasoner, config)

@@ -28,9 +28,23 @@ from huma.reasoning.reasoner import Reasoner, ReasonerConfig, ReasonerError
 REASONER_NAMES = ("teacher", "transformers", "openai", "shipped")
 
 
-def shipped_reasoner_dir() -> Path:
-    """Where the shipped small reasoner lives (a saved Qwen3-VL model directory)."""
-    return Path(__file__).resolve().parents[1] / "assets" / "reasoner"
+# the shipped small reasoners (saved Qwen3-VL model directories), by the policy that asks them
+SHIPPED_REASONERS = {"vlm": "reasoner", "huma": "hybrid_reasoner"}
+
+
+def shipped_reasoner_dir(policy: str = "vlm") -> Path:
+    """Where the shipped small reasoner for ``policy`` lives.
+
+    Two are shipped because the 4.9 M-parameter model cannot serve both moment distributions
+    (docs/vlm.md, *The hybrid's reasoner*): ``reasoner`` is trained on teacher-driven moments,
+    answers plans of n actions and has the reasoning mode (``--policy vlm``, ``huma vlm``);
+    ``hybrid_reasoner`` is trained on the moments the hybrid itself asks about (DAgger), reads
+    the tracked-people line and answers one action at a time, its card capping n to 1
+    (``--policy huma``, the demo, the ROS node).
+    """
+    if policy not in SHIPPED_REASONERS:
+        raise HumaError(f"no shipped reasoner for policy {policy!r}; expected one of {', '.join(SHIPPED_REASONERS)}")
+    return Path(__file__).resolve().parents[1] / "assets" / SHIPPED_REASONERS[policy]
 
 
 def parse_modality(modality: str | None) -> Modality:
@@ -51,8 +65,10 @@ def make_reasoner(
     base_url: str | None = None,
     plan_length: int = 8,
     modality: str | None = None,
+    policy: str = "vlm",
 ) -> Reasoner:
-    """Build a reasoner by name; a missing model or server address is a one-line ``HumaError``."""
+    """Build a reasoner by name (``shipped``: the one shipped for ``policy``); a missing model or
+    server address is a one-line ``HumaError``."""
     if name not in REASONER_NAMES:
         raise HumaError(f"--reasoner must be one of {', '.join(REASONER_NAMES)}, got {name!r}")
     if plan_length < 1:
@@ -74,7 +90,7 @@ def make_reasoner(
         if name == "shipped":
             if model is not None:
                 raise HumaError("--reasoner shipped takes no --model; use --reasoner transformers --model DIR")
-            model = str(shipped_reasoner_dir())
+            model = str(shipped_reasoner_dir(policy))
             if not Path(model).is_dir():
                 raise HumaError(
                     f"the shipped reasoner is missing ({model}); use --reasoner teacher, "

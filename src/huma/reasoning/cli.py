@@ -150,7 +150,7 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--driver", default="teacher", choices=("teacher", "huma"),
                    help="who drives the roll-outs: the teacher, or the hybrid itself (DAgger for the reasoner)")
-    p.add_argument("--driver-model", help="--driver huma: the reasoner directory (default: the shipped reasoner)")
+    p.add_argument("--driver-model", help="--driver huma: the reasoner directory (default: the hybrid's shipped reasoner)")
     p.add_argument("--driver-checkpoint", help="--driver huma: the RL weights (default: the shipped policy)")
     p.add_argument("--no-people-line", action="store_true",
                    help="leave the tracked-people line out of the prompts (vlm train records which lines its data had)")
