@@ -58,7 +58,7 @@ class MakeDataConfig:
     seed: int = 0
     fuse: FuseConfig = field(default_factory=FuseConfig)
     driver: str = "teacher"
-    driver_model: str | None = None  # the driving hybrid's reasoner directory (None: the shipped one)
+    driver_model: str | None = None  # the driving hybrid's reasoner directory (None: the hybrid's shipped one)
     driver_checkpoint: str | None = None  # the driving hybrid's RL weights (None: the shipped ones)
     people_line: bool = True  # the prompt's tracked-people line (``prompt.people_text``); training records it in the card
 
