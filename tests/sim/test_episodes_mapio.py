@@ -137,3 +137,25 @@ def test_generator_follows_rules():
             assert np.hypot(*(np.array(h.start) - ep.start_position)) >= 2.5
             assert len(h.waypoints) == 2
     assert humans_for_area(15) == 1 and humans_for_area(99) == 5 and humans_for_area(150) == 6
+
+
+def test_map_episode_crowd_does_not_depend_on_the_episode_files_folder(tmp_path):
+    """The same map episodes saved in two folders give the same world (the seed keys the map by name)."""
+    from huma.sim.env import SocialNavEnv
+    from huma.sim.episodes import relative_scene_id
+
+    (tmp_path / "maps").mkdir()
+    map_path = _write_map(tmp_path / "maps", np.full((80, 80), 254, np.uint8))
+    scene = read_ros_map(map_path)
+    ep = EpisodeGenerator(scene, str(map_path), GeneratorConfig(max_humans=3)).episode(np.random.default_rng(3), "0")
+    worlds = []
+    for out in (tmp_path / "a" / "e.json.gz", tmp_path / "b" / "c" / "e.json.gz"):
+        from dataclasses import replace
+
+        save_episodes([replace(ep, scene_id=relative_scene_id(str(map_path), out))], out)
+        env = SocialNavEnv(read_episode_file(out), seed=0)
+        _, info = env.reset()
+        for _ in range(8):
+            _, _, done, _, info = env.step(1)
+        worlds.append(info["human_positions"])
+    assert worlds[0].shape[0] > 0 and np.allclose(worlds[0], worlds[1])

@@ -15,15 +15,15 @@ from gymnasium import spaces
 
 from huma.actions import Action
 from huma.config import WorldConfig
-from huma.sim.episodes import Episode
+from huma.sim.episodes import Episode, scene_seed_key
 from huma.sim.generate import check_episode
 from huma.sim.scenes import load_episode_scene
 from huma.sim.world import NO_HUMAN_DISTANCE, World
 
 
 def episode_seed(seed: int, episode: Episode) -> int:
-    """The world seed of an episode: stable across processes and runs."""
-    return (zlib.crc32(f"{episode.scene_id}|{episode.episode_id}".encode()) ^ (seed * 2654435761)) & 0x7FFFFFFF
+    """The world seed of an episode: stable across processes, runs and the episode file's folder."""
+    return (zlib.crc32(f"{scene_seed_key(episode.scene_id)}|{episode.episode_id}".encode()) ^ (seed * 2654435761)) & 0x7FFFFFFF
 
 
 def observation_space(config: WorldConfig) -> spaces.Dict:

@@ -229,6 +229,16 @@ def _resolve_scene_path(ep: Episode, base: Path) -> Episode:
     return replace(ep, scene_id=str(candidate)) if candidate.exists() else ep
 
 
+def scene_seed_key(scene_id: str) -> str:
+    """The part of a scene reference that seeds an episode's world and extra people.
+
+    A procedural scene is its own key. A map scene is keyed by its file name alone: the stored
+    reference is resolved against the episode file's folder, so hashing the whole path would
+    give the same episode other people whenever the file is opened from another folder.
+    """
+    return scene_id if scene_id.startswith("procgen:") else Path(scene_id).name
+
+
 def relative_scene_id(scene_id: str, out_path: Path) -> str:
     """Scene reference to store in ``out_path``: relative to the file when it is a map path."""
     if scene_id.startswith("procgen:"):

@@ -26,7 +26,7 @@ import numpy as np
 from scipy import ndimage
 
 from huma.errors import HumaError
-from huma.sim.episodes import Episode, HumanSpec
+from huma.sim.episodes import Episode, HumanSpec, scene_seed_key
 from huma.sim.scene import Scene
 
 
@@ -178,7 +178,7 @@ def with_human_count(episode: Episode, count: int, scene: Scene) -> Episode:
     if count <= episode.human_num or episode.extra.get("crowd") == "replay":
         return episode.with_humans(min(count, episode.human_num))  # a replay has only its recorded people
     gen = EpisodeGenerator(scene, episode.scene_id, GeneratorConfig(max_humans=count))
-    rng = np.random.default_rng(zlib.crc32(f"{episode.scene_id}|{episode.episode_id}|humans".encode()))
+    rng = np.random.default_rng(zlib.crc32(f"{scene_seed_key(episode.scene_id)}|{episode.episode_id}|humans".encode()))
     start, goal = np.array(episode.start_position), np.array(episode.goal_position)
     path = scene.shortest_path(start, goal)
     humans = list(episode.humans)
