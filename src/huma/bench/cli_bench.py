@@ -50,7 +50,7 @@ def register(subparsers) -> None:
     p.add_argument("--maps", nargs="+", default=None, metavar="YAML_OR_DIR",
                    help=f"ROS map_server maps for the real-map set (default {DEFAULT_MAPS})")
     p.add_argument("--no-maps", action="store_true", help="no real-map set")
-    p.add_argument("--map-episodes", type=int, default=None, help="episodes in the real-map set (60; quick 6)")
+    p.add_argument("--map-episodes", type=int, default=None, help="episodes in the real-map set (150; quick 6)")
     p.add_argument("--fast-policy", default="rl", help="the hybrid's fast policy and baseline row (default rl)")
     p.add_argument("--checkpoint", default=None, help="RL checkpoint (default: the shipped one)")
     p.add_argument("--reasoner", default="shipped",
@@ -129,7 +129,7 @@ def settings_from_args(args, out: Path) -> BenchSettings:
     sets = [EpisodeSet(s if s in BUILTIN_SETS else Path(s).name.split(".")[0], s, s) for s in sources]
     maps = _map_paths(args)
     if maps:
-        num = args.map_episodes or (6 if quick else 60)
+        num = args.map_episodes or (6 if quick else 150)
         sets.append(EpisodeSet("maps", str(build_map_set(maps, num, args.seed, out)),
                                f"real maps ({', '.join(p.stem for p in maps)})"))
     names = [s.name for s in sets]
