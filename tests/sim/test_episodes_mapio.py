@@ -141,6 +141,9 @@ def test_generator_follows_rules():
 
 def test_map_episode_crowd_does_not_depend_on_the_episode_files_folder(tmp_path):
     """The same map episodes saved in two folders give the same world (the seed keys the map by name)."""
+    from dataclasses import replace
+
+    from huma.actions import Action
     from huma.sim.env import SocialNavEnv
     from huma.sim.episodes import relative_scene_id
 
@@ -150,12 +153,10 @@ def test_map_episode_crowd_does_not_depend_on_the_episode_files_folder(tmp_path)
     ep = EpisodeGenerator(scene, str(map_path), GeneratorConfig(max_humans=3)).episode(np.random.default_rng(3), "0")
     worlds = []
     for out in (tmp_path / "a" / "e.json.gz", tmp_path / "b" / "c" / "e.json.gz"):
-        from dataclasses import replace
-
         save_episodes([replace(ep, scene_id=relative_scene_id(str(map_path), out))], out)
         env = SocialNavEnv(read_episode_file(out), seed=0)
         _, info = env.reset()
         for _ in range(8):
-            _, _, done, _, info = env.step(1)
+            info = env.step(Action.FORWARD)[4]
         worlds.append(info["human_positions"])
     assert worlds[0].shape[0] > 0 and np.allclose(worlds[0], worlds[1])
