@@ -175,7 +175,11 @@ class DepthEncoder(nn.Module):
         self.fc = nn.Sequential(nn.Flatten(), nn.Linear(channels * final_spatial**2, cfg.visual_size), nn.ReLU(True))
 
     def forward(self, depth_nhwc: torch.Tensor) -> torch.Tensor:
-        x = depth_nhwc.permute(0, 3, 1, 2)
+        # A single-channel NHWC image permuted to NCHW has strides that read as both contiguous
+        # and channels-last; torch 2.13's CPU convolution backward then corrupts the heap
+        # (measured: "corrupted double-linked list" on the 32x32 input of the test preset).
+        # Copying to plain NCHW strides avoids that ambiguity at the cost of one small copy.
+        x = depth_nhwc.permute(0, 3, 1, 2).clone(memory_format=torch.contiguous_format)
         h, w = x.shape[-2:]
         if h != w or h % self.encoder_input:
             raise HumaError(
