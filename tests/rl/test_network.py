@@ -74,15 +74,20 @@ def test_depth_size_must_be_a_multiple_of_the_encoder_input(tiny):
         net(torch.rand(1, 48, 48, 1), torch.rand(1, 2), torch.zeros(1), torch.zeros(1), net.initial_hidden(1))
 
 
-def test_the_backbone_sees_plain_nchw_strides_on_an_unpooled_image(tiny):
-    """An unpooled (N, H, W, 1) image permuted to NCHW reads as channels-last too; the CPU
-    convolution backward corrupted the heap on it, so the encoder copies it to plain strides."""
+def test_the_backbone_sees_plain_nchw_strides(tiny):
+    """A (N, H, W, 1) image permuted to NCHW reads as channels-last too; the CPU convolution
+    backward corrupted the heap on it, so the encoder reshapes instead, pooled or not."""
     enc = rl.DepthEncoder(tiny)
     seen = []
     enc.backbone.register_forward_pre_hook(lambda _m, args: seen.append(args[0].stride()))
-    enc(torch.rand(4, 32, 32, 1)).sum().backward()
-    assert seen == [(32 * 32, 32 * 32, 32, 1)]
+    for side in (32, 64):
+        enc(torch.rand(4, side, side, 1)).sum().backward()
+    assert seen == [(32 * 32, 32 * 32, 32, 1)] * 2
 
+
+def test_depth_with_more_than_one_channel_is_refused(tiny):
+    with pytest.raises(HumaError, match="3 channels"):
+        rl.DepthEncoder(tiny)(torch.rand(1, 32, 32, 3))
 
 def _obs(seed: int) -> dict:
     rng = np.random.default_rng(seed)

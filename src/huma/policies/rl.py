@@ -175,12 +175,14 @@ class DepthEncoder(nn.Module):
         self.fc = nn.Sequential(nn.Flatten(), nn.Linear(channels * final_spatial**2, cfg.visual_size), nn.ReLU(True))
 
     def forward(self, depth_nhwc: torch.Tensor) -> torch.Tensor:
-        # A single-channel NHWC image permuted to NCHW has strides that read as both contiguous
-        # and channels-last; torch 2.13's CPU convolution backward then corrupts the heap
-        # (measured: "corrupted double-linked list" on the 32x32 input of the test preset).
-        # Copying to plain NCHW strides avoids that ambiguity at the cost of one small copy.
-        x = depth_nhwc.permute(0, 3, 1, 2).clone(memory_format=torch.contiguous_format)
-        h, w = x.shape[-2:]
+        # Depth has one channel, so NHWC -> NCHW is a reshape. A permute would give strides
+        # that read as both contiguous and channels-last, on which torch 2.13's CPU convolution
+        # backward corrupted the heap ("corrupted double-linked list" on an unpooled 32x32
+        # image); the reshape's strides are plain NCHW, and it copies nothing.
+        n, h, w, c = depth_nhwc.shape
+        if c != 1:
+            raise HumaError(f"depth observation has {c} channels; this policy reads one")
+        x = depth_nhwc.reshape(n, 1, h, w)
         if h != w or h % self.encoder_input:
             raise HumaError(
                 f"depth observation is {h}x{w}; this policy needs a square image whose side is a "
