@@ -188,22 +188,51 @@ def unique_runs(tables: list[Table]) -> list[Run]:
 
 def run_all(runs: list[Run], s: BenchSettings, config, out: Path, workers: int, shard, seed: int,
             progress: bool = True) -> dict[str, dict]:
-    """Evaluate every run (resuming) and return table cells per run key."""
+    """Evaluate every run (resuming) and return table cells per run key.
+
+    A run with enough episodes shares its episodes over a pool of ``workers``. Smaller runs (all
+    of ``--quick``) would spend longer spawning a pool than running, so they run side by side
+    instead, one whole run per process; each still writes its own episodes file, so the tables
+    are those of a serial run.
+    """
     from huma.bench.sets import load_episode_set
 
     episodes = {es.name: load_episode_set(es.source) for es in s.sets}
-    cells = {}
+    jobs = []
     for run in runs:
         eps = paper.subsample(episodes[run.set_name], run.limit)
         cfg = replace(config, **dict(run.world)) if run.world else config
-        # a worker pool costs seconds to spawn (torch, numba); small runs are faster in-process
         pool = workers if len(eps) >= MIN_EPISODES_PER_WORKER * workers else 1
+        jobs.append((run, eps, cfg, pool))
+    small = [(run.spec, eps, cfg, out / "runs" / run.key, seed, shard) for run, eps, cfg, pool in jobs if pool == 1]
+    if workers > 1 and len(small) > 1:
+        _evaluate_side_by_side(small, workers, progress)
+    cells = {}
+    for run, eps, cfg, pool in jobs:
         rows = evaluate(run.spec, eps, cfg, out / "runs" / run.key, workers=pool, seed=seed, shard=shard,
                         progress=progress)
         order = {e.episode_id: k for k, e in enumerate(eps)}
         rows.sort(key=lambda r: order[r["episode_id"]])
         cells[run.key] = paper.summary_cells(summarize(rows))
     return cells
+
+
+def _evaluate_run(job: tuple) -> None:
+    spec, eps, cfg, out_dir, seed, shard = job
+    evaluate(spec, eps, cfg, out_dir, seed=seed, shard=shard, progress=False)
+
+
+def _evaluate_side_by_side(jobs: list[tuple], workers: int, progress: bool) -> None:
+    import multiprocessing as mp
+
+    from tqdm import tqdm
+
+    with mp.get_context("spawn").Pool(workers) as pool:
+        for _ in tqdm(pool.imap_unordered(_evaluate_run, jobs), total=len(jobs), desc="small runs",
+                      unit="run", disable=not progress):
+            pass
+        pool.close()
+        pool.join()
 
 
 def merge_shards(shard_dirs: list[str], runs: list[Run], out: Path) -> None:

@@ -137,11 +137,7 @@ def evaluate(
             bar.update(1)
             bar.set_postfix(steps_s=f"{steps / max(time.perf_counter() - t0, 1e-9):.0f}")
 
-        if workers <= 1 or len(todo) <= 1:
-            _init_worker(spec, episodes, config, seed)
-            for k in todo:
-                write(_run_index(k))
-        else:
+        if workers > 1 and len(todo) > 1:
             ctx = mp.get_context("spawn")
             with ctx.Pool(workers, initializer=_init_worker, initargs=(spec, episodes, config, seed)) as pool:
                 for row in pool.imap_unordered(_run_index, todo):
@@ -150,6 +146,10 @@ def evaluate(
                 # manager alone terminates them and leaks their semaphores
                 pool.close()
                 pool.join()
+        elif todo:  # a finished run is only read back: building its policy would cost seconds
+            _init_worker(spec, episodes, config, seed)
+            for k in todo:
+                write(_run_index(k))
     bar.close()
     rows = read_rows(path)
     wanted = {episodes[k].episode_id for k in range(len(episodes)) if k % n == i}
