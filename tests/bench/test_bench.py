@@ -85,7 +85,6 @@ def test_interrupted_bench_resumes_without_redoing_episodes(room, tmp_path):
         assert (cut / "tables" / f"{name}.csv").read_text() == (full / "tables" / f"{name}.csv").read_text()
 
 
-
 def test_small_runs_side_by_side_give_the_serial_tables(room, tmp_path):
     """With --workers 2 the quick runs (too small for a pool each) run one per process."""
     serial, side = tmp_path / "serial", tmp_path / "side"
@@ -95,6 +94,7 @@ def test_small_runs_side_by_side_give_the_serial_tables(room, tmp_path):
         assert (side / "tables" / f"{name}.csv").read_text() == (serial / "tables" / f"{name}.csv").read_text()
     for f in serial.glob("runs/*/*/episodes.jsonl"):
         assert (side / f.relative_to(serial)).exists()
+
 
 def test_shards_merge_into_the_unsharded_tables(room, tmp_path):
     whole = tmp_path / "whole"

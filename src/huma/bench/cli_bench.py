@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import multiprocessing as mp
 import os
 import platform
 import shlex
@@ -25,6 +26,8 @@ import time
 from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
+
+from tqdm import tqdm
 
 from huma.bench import paper
 from huma.bench.paper import BenchSettings, EpisodeSet, Run, Table
@@ -202,14 +205,15 @@ def run_all(runs: list[Run], s: BenchSettings, config, out: Path, workers: int, 
     for run in runs:
         eps = paper.subsample(episodes[run.set_name], run.limit)
         cfg = replace(config, **dict(run.world)) if run.world else config
-        pool = workers if len(eps) >= MIN_EPISODES_PER_WORKER * workers else 1
-        jobs.append((run, eps, cfg, pool))
-    small = [(run.spec, eps, cfg, out / "runs" / run.key, seed, shard) for run, eps, cfg, pool in jobs if pool == 1]
+        pool_size = workers if len(eps) >= MIN_EPISODES_PER_WORKER * workers else 1
+        jobs.append((run, eps, cfg, pool_size))
+    small = [(run.spec, eps, cfg, out / "runs" / run.key, seed, shard)
+             for run, eps, cfg, pool_size in jobs if pool_size == 1]
     if workers > 1 and len(small) > 1:
         _evaluate_side_by_side(small, workers, progress)
     cells = {}
-    for run, eps, cfg, pool in jobs:
-        rows = evaluate(run.spec, eps, cfg, out / "runs" / run.key, workers=pool, seed=seed, shard=shard,
+    for run, eps, cfg, pool_size in jobs:
+        rows = evaluate(run.spec, eps, cfg, out / "runs" / run.key, workers=pool_size, seed=seed, shard=shard,
                         progress=progress)
         order = {e.episode_id: k for k, e in enumerate(eps)}
         rows.sort(key=lambda r: order[r["episode_id"]])
@@ -223,10 +227,6 @@ def _evaluate_run(job: tuple) -> None:
 
 
 def _evaluate_side_by_side(jobs: list[tuple], workers: int, progress: bool) -> None:
-    import multiprocessing as mp
-
-    from tqdm import tqdm
-
     with mp.get_context("spawn").Pool(workers) as pool:
         for _ in tqdm(pool.imap_unordered(_evaluate_run, jobs), total=len(jobs), desc="small runs",
                       unit="run", disable=not progress):
