@@ -279,8 +279,29 @@ class PointNavNet(nn.Module):
         return NetOutput(self.actor(feats), self.critic(feats).squeeze(-1), feats, hidden)
 
     def _rnn_step(self, x: torch.Tensor, masks: torch.Tensor, hidden: torch.Tensor):
-        out, hidden = self._rnn_run(x.unsqueeze(0), masks, hidden)
-        return out.squeeze(0), hidden
+        """One LSTM step, its equations written out with the LSTM's own weights, per layer:
+
+        ``i, f, g, o = σ, σ, tanh, σ (W_ih·x + b_ih + W_hh·h + b_hh)``, ``c' = f·c + i·g``,
+        ``h' = o·tanh(c')``, and ``h'`` is the next layer's ``x``.
+
+        Why not ``self.rnn``: on CPU its sequence kernel (oneDNN) costs about 0.5 ms per call at
+        batch 1, a quarter of the whole step's 2 ms budget (docs/rl.md, "Speed"); these few
+        matrix products take a fraction of that. Sequences (``forward_sequence``, training) still
+        run through ``self.rnn``; both agree to float rounding (tests/rl/test_network.py).
+        """
+        hidden = hidden * masks.view(-1, 1, 1).to(hidden.dtype)
+        layers = self.cfg.rnn_layers
+        hs, cs = [], []
+        for layer in range(layers):
+            gates = (F.linear(x, getattr(self.rnn, f"weight_ih_l{layer}"), getattr(self.rnn, f"bias_ih_l{layer}"))
+                     + F.linear(hidden[:, layer], getattr(self.rnn, f"weight_hh_l{layer}"),
+                                getattr(self.rnn, f"bias_hh_l{layer}")))
+            i, f, g, o = gates.chunk(4, dim=-1)
+            c = torch.sigmoid(f) * hidden[:, layers + layer] + torch.sigmoid(i) * torch.tanh(g)
+            x = torch.sigmoid(o) * torch.tanh(c)
+            hs.append(x)
+            cs.append(c)
+        return x, torch.stack(hs + cs, dim=1)
 
     def _rnn_run(self, x: torch.Tensor, first_masks: torch.Tensor, hidden: torch.Tensor):
         """LSTM over x (T, N, in) from ``hidden`` masked by the first step's masks."""
