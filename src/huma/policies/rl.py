@@ -284,10 +284,11 @@ class PointNavNet(nn.Module):
         ``i, f, g, o = σ, σ, tanh, σ (W_ih·x + b_ih + W_hh·h + b_hh)``, ``c' = f·c + i·g``,
         ``h' = o·tanh(c')``, and ``h'`` is the next layer's ``x``.
 
-        Why not ``self.rnn``: on CPU its sequence kernel (oneDNN) costs about 0.5 ms per call at
-        batch 1, a quarter of the whole step's 2 ms budget (docs/rl.md, "Speed"); these few
-        matrix products take a fraction of that. Sequences (``forward_sequence``, training) still
-        run through ``self.rnn``; both agree to float rounding (tests/rl/test_network.py).
+        Why not ``self.rnn``: on CPU its sequence kernel (oneDNN) is slow for a single step at
+        batch 1; writing the step out took the shipped policy's batch-1 step from 1.92–1.97 ms to
+        1.68–1.70 ms against the 2 ms target (docs/rl.md, "Speed"). Sequences
+        (``forward_sequence``, training) still run through ``self.rnn``; both agree to float
+        rounding (tests/rl/test_network.py).
         """
         hidden = hidden * masks.view(-1, 1, 1).to(hidden.dtype)
         layers = self.cfg.rnn_layers
