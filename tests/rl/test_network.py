@@ -89,6 +89,7 @@ def test_depth_with_more_than_one_channel_is_refused(tiny):
     with pytest.raises(HumaError, match="3 channels"):
         rl.DepthEncoder(tiny)(torch.rand(1, 32, 32, 3))
 
+
 def _obs(seed: int) -> dict:
     rng = np.random.default_rng(seed)
     return {"depth": rng.random((32, 32, 1), dtype=np.float32), "pointgoal": np.array([3.0, 0.4], np.float32)}
