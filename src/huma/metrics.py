@@ -39,14 +39,10 @@ def psc(compliant_steps: int, steps: int, human_num: int) -> float:
     return compliant_steps / steps
 
 
-def local_geodesic(scene, a_xy: np.ndarray, points: np.ndarray, reach: float) -> np.ndarray:
-    """Geodesic distances from ``a_xy`` to ``points`` through free floor, within ``reach``.
-
-    A fast-marching field on a square patch around ``a_xy`` only (the metric only needs to know
-    whether a person is within ``reach``); points outside the patch or cut off by walls get
-    ``max(euclidean, reach)``, and a robot cell outside the free floor falls back to Euclidean.
-    """
-    euclid = np.linalg.norm(points - a_xy, axis=1)
+def local_geodesic_patch(scene, a_xy: np.ndarray, reach: float) -> tuple[np.ndarray, tuple[float, float]]:
+    """The fast-marching field from ``a_xy`` over a square patch of free floor around it, and the
+    patch's origin: everything :func:`local_geodesic` needs that does not depend on the people,
+    so a caller whose robot has not moved (a turn, a STOP) can reuse it."""
     res = scene.resolution
     half = int(np.ceil((reach + 0.5) / res))
     i0, j0 = scene.world_to_cell(a_xy)
@@ -55,9 +51,23 @@ def local_geodesic(scene, a_xy: np.ndarray, points: np.ndarray, reach: float) ->
     lo_j, hi_j = max(j0 - half, 0), min(j0 + half + 1, cols)
     patch = scene.free[lo_i:hi_i, lo_j:hi_j]
     origin = (scene.origin[0] + lo_j * res, scene.origin[1] + lo_i * res)
-    field = geodesic.distance_field(patch, res, origin, np.asarray(a_xy, dtype=float))
+    return geodesic.distance_field(patch, res, origin, np.asarray(a_xy, dtype=float)), origin
+
+
+def local_geodesic(scene, a_xy: np.ndarray, points: np.ndarray, reach: float,
+                   patch: tuple[np.ndarray, tuple[float, float]] | None = None) -> np.ndarray:
+    """Geodesic distances from ``a_xy`` to ``points`` through free floor, within ``reach``.
+
+    A fast-marching field on a square patch around ``a_xy`` only (the metric only needs to know
+    whether a person is within ``reach``); points outside the patch or cut off by walls get
+    ``max(euclidean, reach)``, and a robot cell outside the free floor falls back to Euclidean.
+    ``patch`` is :func:`local_geodesic_patch`'s result for the same ``a_xy`` and ``reach``.
+    """
+    euclid = np.linalg.norm(points - a_xy, axis=1)
+    field, origin = local_geodesic_patch(scene, a_xy, reach) if patch is None else patch
     if not np.isfinite(field).any():
         return euclid
+    res = scene.resolution
     out = np.empty(len(points))
     for k, p in enumerate(points):
         d = geodesic.sample_field(field, res, origin[0], origin[1], p[0], p[1])

@@ -20,7 +20,7 @@ from numba import njit
 
 from huma.actions import Action
 from huma.config import WorldConfig
-from huma.metrics import EpisodeMetrics, local_geodesic
+from huma.metrics import EpisodeMetrics, local_geodesic, local_geodesic_patch
 from huma.rewards import social_reward
 from huma.sim import geodesic
 from huma.sim.crowd import make_crowd
@@ -101,6 +101,7 @@ class World:
         self.done = False
         self.last_action = None
         self._paths = None
+        self._psc_cache = None
         shortest = self.episode.geodesic_distance
         if not np.isfinite(shortest):
             shortest = self.geodesic_to_goal()
@@ -179,7 +180,8 @@ class World:
 
         psc_d = euclid
         if cfg.psc_distance == "geodesic" and len(euclid) and euclid.min() < cfg.psc_radius:
-            psc_d = local_geodesic(self.scene, self.robot_position, self.crowd.positions, cfg.psc_radius)
+            psc_d = local_geodesic(self.scene, self.robot_position, self.crowd.positions, cfg.psc_radius,
+                                   self._psc_patch())
         m = self.metrics
         m.record_step(displacement, psc_d, wall_collision)
         m.human_collision |= human_collision
@@ -235,6 +237,14 @@ class World:
         if rgb is not None:
             obs["rgb"] = rgb
         return obs
+
+    def _psc_patch(self) -> tuple[np.ndarray, tuple[float, float]]:
+        """The PSC metric's local geodesic field around the robot, kept while the robot stands
+        still: most steps near people are turns, and the field is most of such a step's time."""
+        key = (float(self.robot_position[0]), float(self.robot_position[1]))
+        if self._psc_cache is None or self._psc_cache[0] != key:
+            self._psc_cache = (key, local_geodesic_patch(self.scene, self.robot_position, self.config.psc_radius))
+        return self._psc_cache[1]
 
     def future_paths(self) -> list[np.ndarray]:
         """Each human's current position and next path corners (5 points at most), this step."""
