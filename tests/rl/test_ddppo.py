@@ -29,9 +29,16 @@ WORKER = textwrap.dedent('''
     initial = {k: v.clone() for k, v in trainer.net.state_dict().items()}
     trainer.run()
     changed = any(not torch.equal(initial[k], v) for k, v in trainer.net.state_dict().items())
+    depth = torch.rand(64, 32, 32, 1)
+    with torch.no_grad():  # the rollouts' kernels, rewritten from the weights, must have followed the updates
+        fast = trainer.net.encoder(depth)
+        for m in trainer.net.encoder.modules():
+            if isinstance(m, rl.EncoderConv2d):
+                m.mode = "conv"
+        fresh = bool(torch.allclose(fast, trainer.net.encoder(depth), atol=1e-5))
     save_file({k: v.contiguous() for k, v in trainer.net.state_dict().items()}, f"{out}/rank{ctx.rank}.safetensors")
     with open(f"{out}/rank{ctx.rank}.json", "w") as f:
-        json.dump({"world": ctx.world_size, "changed": changed, "steps": trainer.env_steps,
+        json.dump({"world": ctx.world_size, "changed": changed, "fresh": fresh, "steps": trainer.env_steps,
                    "first_obs": float(trainer.collector.storage.pointgoal[0, 0, 0])}, f)
     shutdown(ctx)
 ''')
@@ -60,7 +67,7 @@ def test_two_gloo_ranks_end_with_identical_weights(tmp_path):
                           env={**__import__("os").environ, "OMP_NUM_THREADS": "1"})
     assert proc.returncode == 0, proc.stderr[-3000:]
     info = [json.loads((tmp_path / f"rank{r}.json").read_text()) for r in range(2)]
-    assert all(i["world"] == 2 and i["changed"] for i in info)
+    assert all(i["world"] == 2 and i["changed"] and i["fresh"] for i in info)
     assert info[0]["steps"] == info[1]["steps"] == 2 * 2 * 16 * 2  # counted over both ranks
     assert info[0]["first_obs"] != info[1]["first_obs"]  # the ranks saw different episodes
     w0, w1 = load_file(str(tmp_path / "rank0.safetensors")), load_file(str(tmp_path / "rank1.safetensors"))

@@ -85,6 +85,65 @@ def test_the_backbone_sees_plain_nchw_strides(tiny):
     assert seen == [(32 * 32, 32 * 32, 32, 1)] * 2
 
 
+@pytest.mark.parametrize("channels,hw,kernel,stride,padding,bias,mode", [
+    (5, (1, 1), 3, 1, 1, False, "dense"), (5, (2, 2), 3, 1, 1, True, "dense"), (5, (2, 2), 3, 2, 1, False, "dense"),
+    (5, (2, 2), 1, 2, 0, False, "dense"), (5, (1, 1), 1, 1, 0, True, "dense"), (5, (2, 1), 3, 1, 1, False, "dense"),
+    (1, (32, 32), 7, 2, 3, False, "phase"), (1, (6, 8), 3, 2, 1, True, "phase"), (1, (8, 8), 4, 2, 0, False, "phase"),
+    (1, (10, 6), 5, 2, 2, False, "phase"), (3, (8, 8), 3, 2, 1, False, "conv"), (1, (9, 8), 3, 2, 1, False, "conv"),
+])
+def test_encoder_conv_equals_the_convolution(channels, hw, kernel, stride, padding, bias, mode):
+    torch.manual_seed(0)
+    conv = rl.EncoderConv2d(channels, 7, kernel, stride, padding, bias=bias)
+    conv.plan(*hw)
+    assert conv.mode == mode
+    x = torch.randn(64, channels, *hw, requires_grad=True)
+    y = conv(x)
+    ref = torch.nn.functional.conv2d(x, conv.weight, conv.bias, stride, padding)
+    torch.testing.assert_close(y, ref)
+    grads = torch.autograd.grad(y.square().sum(), [x, conv.weight])
+    ref_grads = torch.autograd.grad(ref.square().sum(), [x, conv.weight])
+    for g, r in zip(grads, ref_grads):  # sums over thousands of products: float rounding
+        torch.testing.assert_close(g, r, rtol=1e-5, atol=1e-4)
+
+
+@pytest.mark.parametrize("hw", [(2, 2), (16, 16)])
+def test_encoder_conv_kernel_cache_follows_every_write_to_the_weight(hw):
+    """Optimizer steps, ``load_state_dict`` and a ``copy_`` into the state-dict tensor (how the
+    DD-PPO broadcast writes) must each make the next no-grad call use the new weight."""
+    conv = rl.EncoderConv2d(1, 4, 3, 2, 1, bias=False)
+    conv.plan(*hw)
+    x = torch.randn(64, 1, *hw)
+
+    def check():
+        with torch.no_grad():
+            torch.testing.assert_close(conv(x), torch.nn.functional.conv2d(x, conv.weight, None, 2, 1))
+
+    check()  # fills the cache
+    opt = torch.optim.Adam(conv.parameters(), lr=0.1)
+    conv(x).square().sum().backward()
+    opt.step()
+    check()
+    conv.load_state_dict({"weight": torch.randn(4, 1, 3, 3)})
+    check()
+    with torch.no_grad():
+        conv.state_dict()["weight"].copy_(torch.randn(4, 1, 3, 3))
+    check()
+
+
+def test_small_encoder_plans_its_stem_and_last_two_stages():
+    net = rl.PointNavNet(rl.NET_CONFIGS["small"])
+    planned = sorted((m.mode, m.in_hw) for m in net.encoder.modules()
+                     if isinstance(m, rl.EncoderConv2d) and m.mode != "conv")
+    assert planned == [("dense", (1, 1))] * 4 + [("dense", (2, 2))] * 5 + [("phase", (32, 32))]
+    plain = rl.PointNavNet(rl.NET_CONFIGS["small"])
+    plain.load_state_dict(net.state_dict())
+    for m in plain.modules():
+        if isinstance(m, rl.EncoderConv2d):
+            m.mode = "conv"
+    depth = torch.rand(64, 32, 32, 1)
+    torch.testing.assert_close(net.encoder(depth), plain.encoder(depth))
+
+
 def test_depth_with_more_than_one_channel_is_refused(tiny):
     with pytest.raises(HumaError, match="3 channels"):
         rl.DepthEncoder(tiny)(torch.rand(1, 32, 32, 3))

@@ -18,6 +18,7 @@ simply omits it. ``RLPolicy`` wraps a trained :class:`PointNavNet` behind the ``
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -108,6 +109,109 @@ def get_net_config(name: str) -> NetConfig:
 # --------------------------------------------------------------------------------------------
 
 
+class EncoderConv2d(nn.Conv2d):
+    """``nn.Conv2d`` that runs in an equivalent, faster form for the map size it will see.
+
+    The ``small`` encoder's maps are tiny, and oneDNN (torch 2.13, AMD EPYC) was slowest where
+    the convolution does least:
+
+    * **dense** (maps of at most 2x2 cells, the last two stages): a 3x3 convolution there is
+      mostly padding, ~0.1 ms per call at batch 16 and ~10 ms per backward call at batch 1,024.
+      The same linear map, a dense (out·H'W', in·HW) matrix gathered from the kernel, is one GEMM.
+    * **phase** (stride 2 on a one-channel image, the stem): the 7x7 stride-2 convolution of the
+      pooled depth equals a stride-1 4x4 convolution of its four 2x2 phases stacked as channels,
+      about half the time forward and backward at batch 1,024 (used from batch 64: below that
+      the phase copy costs more than it saves).
+
+    The weights and their names are the convolution's, and so is the result, up to float
+    rounding (tested). ``plan`` picks the form once the input size is known.
+    """
+
+    tap: torch.Tensor | None
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.register_buffer("tap", None, persistent=False)
+        self.mode = "conv"
+        self.in_hw: tuple[int, int] | None = None
+        self.out_hw: tuple[int, int] | None = None
+        self._phase_pad: tuple[int, int, int, int] | None = None
+        self._kernel_cache: tuple[torch.Tensor, tuple[int, int], torch.Tensor] | None = None
+
+    def plan(self, h: int, w: int) -> None:
+        """Choose the form for ``h``x``w`` inputs (other sizes keep the plain convolution)."""
+        if self.groups != 1 or self.dilation != (1, 1) or self.padding_mode != "zeros":
+            return
+        (kh, kw), (sh, sw), (ph, pw) = self.kernel_size, self.stride, self.padding
+        oh, ow = (h + 2 * ph - kh) // sh + 1, (w + 2 * pw - kw) // sw + 1
+        if h * w <= 4:
+            # tap[p', p]: which kernel tap joins output cell p' to input cell p (kh·kw = none)
+            tap = torch.full((oh * ow, h * w), kh * kw, dtype=torch.long)
+            for oi, oj, ki, kj in itertools.product(range(oh), range(ow), range(kh), range(kw)):
+                i, j = oi * sh - ph + ki, oj * sw - pw + kj
+                if 0 <= i < h and 0 <= j < w:
+                    tap[oi * ow + oj, i * w + j] = ki * kw + kj
+            self.mode = "dense"
+        elif self.in_channels == 1 and (sh, sw) == (2, 2) and h % 2 == 0 and w % 2 == 0:
+            # input row 2·o - p + k = 2·(o + q) + r: tap k lands on phase r at offset q
+            (ti, li, ri), (tj, lj, rj) = _phase_taps(kh, ph, h, oh), _phase_taps(kw, pw, w, ow)
+            tap = torch.stack(torch.broadcast_tensors(ti[:, :, None, None], tj[None, None, :, :]))
+            self._phase_pad, self.mode = (lj, rj, li, ri), "phase"
+        else:
+            return
+        self.tap, self.in_hw, self.out_hw = tap.to(self.weight.device), (h, w), (oh, ow)
+        self._kernel_cache = None
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.mode == "conv" or tuple(x.shape[-2:]) != self.in_hw or (self.mode == "phase" and len(x) < 64):
+            return super().forward(x)  # a rollout's batch of 16 is faster without the phase copy
+        kernel = self._kernel()
+        n = x.shape[0]
+        if self.mode == "dense":
+            bias = None if self.bias is None else self.bias.repeat_interleave(self.tap.shape[0])
+            y = F.linear(x.reshape(n, -1), kernel, bias)
+            return y.view(n, self.out_channels, *self.out_hw)
+        h, w = self.in_hw
+        phases = x.reshape(n, 1, h // 2, 2, w // 2, 2).permute(0, 1, 3, 5, 2, 4).reshape(n, 4, h // 2, w // 2)
+        return F.conv2d(F.pad(phases, self._phase_pad), kernel, self.bias)
+
+    def _kernel(self) -> torch.Tensor:
+        """The rewritten kernel. Without gradients (rollouts, evaluation: many steps per weight
+        update) it is kept until the weight changes, as its version counter tells: optimizer
+        steps, ``load_state_dict`` and every other in-place op move it. A write that bypasses
+        autograd (through ``.data``, or a collective such as ``dist.broadcast``) does not, so
+        such code must copy into the weight with ``copy_`` (as ``huma.rl.ddppo`` does)."""
+        w = self.weight
+        if torch.is_grad_enabled() and w.requires_grad:
+            return self._rewrite()
+        cache = self._kernel_cache
+        if cache is None or cache[0] is not w or cache[1] != (w._version, w.data_ptr()):
+            cache = self._kernel_cache = (w, (w._version, w.data_ptr()), self._rewrite().detach())
+        return cache[2]
+
+    def _rewrite(self) -> torch.Tensor:
+        o, c = self.weight.shape[:2]
+        if self.mode == "dense":
+            taps = torch.cat([self.weight.reshape(o, c, -1), self.weight.new_zeros(o, c, 1)], dim=-1)
+            return taps[:, :, self.tap].permute(0, 2, 1, 3).reshape(o * self.tap.shape[0], -1)
+        padded = F.pad(self.weight, (0, 1, 0, 1))  # index kh (kw) = a zero tap
+        phased = padded[:, :, self.tap[0], self.tap[1]]  # (o, 1, r_i, q_i, r_j, q_j)
+        return phased.permute(0, 1, 2, 4, 3, 5).reshape(o, 4, self.tap.shape[2], self.tap.shape[4])
+
+
+def _phase_taps(k: int, p: int, size: int, out: int) -> tuple[torch.Tensor, int, int]:
+    """For one axis of a stride-2 convolution (kernel ``k``, padding ``p``) on ``size`` cells:
+    the kernel tap at each (phase r, offset q) (``k`` = none), and the stride-1 convolution's
+    padding before and after the ``size // 2`` phase cells so that it gives ``out`` cells."""
+    q_min, q_max = (-p) // 2, (k - 1 - p) // 2
+    taps = torch.full((2, q_max - q_min + 1), k, dtype=torch.long)
+    for tap in range(k):
+        q, r = divmod(tap - p, 2)
+        taps[r, q - q_min] = tap
+    before = -q_min
+    return taps, before, out - 1 - size // 2 - before + taps.shape[1]
+
+
 class BasicBlock(nn.Module):
     expansion = 1
 
@@ -115,8 +219,8 @@ class BasicBlock(nn.Module):
         super().__init__()
         out = planes * self.expansion
         self.body = nn.Sequential(
-            nn.Conv2d(inplanes, planes, 3, stride, 1, bias=False), nn.GroupNorm(ngroups, planes), nn.ReLU(True),
-            nn.Conv2d(planes, out, 3, 1, 1, bias=False), nn.GroupNorm(ngroups, out),
+            EncoderConv2d(inplanes, planes, 3, stride, 1, bias=False), nn.GroupNorm(ngroups, planes), nn.ReLU(True),
+            EncoderConv2d(planes, out, 3, 1, 1, bias=False), nn.GroupNorm(ngroups, out),
         )
         self.shortcut = _shortcut(inplanes, out, ngroups, stride)
 
@@ -131,9 +235,9 @@ class Bottleneck(nn.Module):
         super().__init__()
         out = planes * self.expansion
         self.body = nn.Sequential(
-            nn.Conv2d(inplanes, planes, 1, bias=False), nn.GroupNorm(ngroups, planes), nn.ReLU(True),
-            nn.Conv2d(planes, planes, 3, stride, 1, bias=False), nn.GroupNorm(ngroups, planes), nn.ReLU(True),
-            nn.Conv2d(planes, out, 1, bias=False), nn.GroupNorm(ngroups, out),
+            EncoderConv2d(inplanes, planes, 1, bias=False), nn.GroupNorm(ngroups, planes), nn.ReLU(True),
+            EncoderConv2d(planes, planes, 3, stride, 1, bias=False), nn.GroupNorm(ngroups, planes), nn.ReLU(True),
+            EncoderConv2d(planes, out, 1, bias=False), nn.GroupNorm(ngroups, out),
         )
         self.shortcut = _shortcut(inplanes, out, ngroups, stride)
 
@@ -144,7 +248,7 @@ class Bottleneck(nn.Module):
 def _shortcut(inplanes: int, out: int, ngroups: int, stride: int) -> nn.Module:
     if stride == 1 and inplanes == out:
         return nn.Identity()
-    return nn.Sequential(nn.Conv2d(inplanes, out, 1, stride, bias=False), nn.GroupNorm(ngroups, out))
+    return nn.Sequential(EncoderConv2d(inplanes, out, 1, stride, bias=False), nn.GroupNorm(ngroups, out))
 
 
 class DepthEncoder(nn.Module):
@@ -155,7 +259,7 @@ class DepthEncoder(nn.Module):
         block = BasicBlock if cfg.block == "basic" else Bottleneck
         b = cfg.base_planes
         stages: list[nn.Module] = [
-            nn.Conv2d(1, b, 7, 2, 3, bias=False), nn.GroupNorm(cfg.ngroups, b), nn.ReLU(True),
+            EncoderConv2d(1, b, 7, 2, 3, bias=False), nn.GroupNorm(cfg.ngroups, b), nn.ReLU(True),
             nn.MaxPool2d(3, 2, 1),
         ]
         inplanes = b
@@ -170,9 +274,21 @@ class DepthEncoder(nn.Module):
         final_spatial = math.ceil(cfg.encoder_input / 32)
         channels = round(cfg.compressed_size / final_spatial**2)
         self.compression = nn.Sequential(
-            nn.Conv2d(inplanes, channels, 3, 1, 1, bias=False), nn.GroupNorm(1, channels), nn.ReLU(True)
+            EncoderConv2d(inplanes, channels, 3, 1, 1, bias=False), nn.GroupNorm(1, channels), nn.ReLU(True)
         )
         self.fc = nn.Sequential(nn.Flatten(), nn.Linear(channels * final_spatial**2, cfg.visual_size), nn.ReLU(True))
+        self._plan_convs()
+
+    def _plan_convs(self) -> None:
+        """Tell every conv the map size it will see, from one dry run at ``encoder_input``."""
+        convs = [m for m in self.modules() if isinstance(m, EncoderConv2d)]
+        hooks = [m.register_forward_pre_hook(lambda m, args: m.plan(*args[0].shape[-2:])) for m in convs]
+        try:
+            with torch.no_grad():
+                self.compression(self.backbone(torch.zeros(1, 1, self.encoder_input, self.encoder_input)))
+        finally:
+            for h in hooks:
+                h.remove()
 
     def forward(self, depth_nhwc: torch.Tensor) -> torch.Tensor:
         # Depth has one channel, so NHWC -> NCHW is a reshape. A permute would give strides

@@ -60,10 +60,17 @@ def shutdown(ctx: DistContext) -> None:
 
 
 def broadcast_module(module: nn.Module, ctx: DistContext) -> None:
-    """Make every rank's weights equal to rank 0's."""
+    """Make every rank's weights equal to rank 0's.
+
+    Each tensor is received into a copy and written back with ``copy_``: a collective writes
+    without moving the tensor's version counter, which ``EncoderConv2d`` reads to know that its
+    rewritten kernel is stale."""
     if ctx.distributed:
-        for t in module.state_dict().values():
-            dist.broadcast(t, src=0)
+        with torch.no_grad():
+            for t in module.state_dict().values():
+                received = t.clone()
+                dist.broadcast(received, src=0)
+                t.copy_(received)
 
 
 def all_reduce_gradients(params: list[nn.Parameter], ctx: DistContext) -> None:
