@@ -11,7 +11,10 @@ throughput is reported for scale (Falcon's 15 M steps in ~2 days on 4 GPUs is ~9
 "train" runs real PPO updates (Falcon hyper-parameters, 128-step rollouts) against huma's
 simulator on the built-in ``train`` episodes; "learner" replaces the simulator with the trivial
 toy env, to separate the learner's cost from the simulator's. The first update (numba JIT,
-scene loading) is not timed.
+scene loading) is not timed. "ddppo" launches the real DD-PPO command on ``--ranks`` local
+processes (one torch thread each, every core busy) and reads the rate each update logged:
+
+    python3 benchmarks/bench_rl.py --only ddppo --ranks 2 --updates 10
 """
 
 from __future__ import annotations
@@ -63,6 +66,30 @@ def bench_train(config: str, num_envs: int, updates: int, device: str, env_kind:
     return rate
 
 
+def bench_ddppo(ranks: int, num_envs: int, updates: int) -> float:
+    """``torchrun --nproc_per_node RANKS -m huma.rl.cli train rl`` from the shipped weights, as a
+    user runs it; the rate is the median over the updates after the first (JIT, scene loading)."""
+    import csv
+    import subprocess
+    import sys
+
+    from huma.policies.rl import default_checkpoint_path
+
+    with tempfile.TemporaryDirectory() as run_dir:
+        cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", str(ranks), "--master_port", "29517",
+               "-m", "huma.rl.cli", "train", "rl", "--config", "small", "--env", "sim", "--episodes", "train",
+               "--num-envs", str(num_envs), "--seed", "0", "--run-dir", run_dir, "--threads", "1", "--no-progress",
+               "--init-from", str(default_checkpoint_path()), "--checkpoint-interval", str(10**6),
+               "--total-steps", str((updates + 1) * ranks * num_envs * 128)]
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env={**os.environ, "OMP_NUM_THREADS": "1"})
+        with open(os.path.join(run_dir, "metrics.csv")) as f:
+            rates = [float(row["steps_per_s"]) for row in csv.DictReader(f)][1:]
+    rate = float(np.median(rates))
+    print(f"ddppo  small  sim     envs={num_envs:3}x{ranks} ranks  {rate:8.1f} env-steps/s median over {len(rates)} "
+          f"updates (range {min(rates):.0f}-{max(rates):.0f})")
+    return rate
+
+
 def bench_latency(config: str, device: str, steps: int = 300) -> float:
     net = PointNavNet(NET_CONFIGS[config])
     policy = RLPolicy(net, deterministic=True, device=device)
@@ -84,17 +111,18 @@ def bench_latency(config: str, device: str, steps: int = 300) -> float:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--only", choices=("train", "learner", "latency"), action="append")
+    p.add_argument("--only", choices=("train", "ddppo", "learner", "latency"), action="append")
     p.add_argument("--configs", nargs="+", default=["small", "falcon"])
     p.add_argument("--device", default="cpu")
     p.add_argument("--num-envs", type=int, default=16)
     p.add_argument("--updates", type=int, default=3)
     p.add_argument("--threads", type=int, default=1, help="torch threads (1 is fastest on a loaded machine)")
+    p.add_argument("--ranks", type=int, default=2, help="DD-PPO processes for --only ddppo (one per core)")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     print(f"torch {torch.__version__}, {torch.get_num_threads()} thread(s), {os.cpu_count()} CPUs, "
           f"load average {os.getloadavg()[0]:.1f}")
-    only = set(args.only or ("train", "learner", "latency"))
+    only = set(args.only or ("train", "ddppo", "learner", "latency"))
     for config in args.configs:
         small = config == "small"
         if "latency" in only:
@@ -107,7 +135,13 @@ def main() -> None:
             rate = bench_train(config, args.num_envs, args.updates if small else 1, args.device, "sim",
                                128 if small else 16)
             if small:
-                print(f"  target >= 1,000 env-steps/s: {'met' if rate >= 1000 else 'NOT met'} ({rate / 1000:.2f}x)")
+                _report_training_target(rate)
+        if "ddppo" in only and small:
+            _report_training_target(bench_ddppo(args.ranks, args.num_envs, args.updates))
+
+
+def _report_training_target(rate: float) -> None:
+    print(f"  target >= 1,000 env-steps/s: {'met' if rate >= 1000 else 'NOT met'} ({rate / 1000:.2f}x)")
 
 
 if __name__ == "__main__":
