@@ -56,3 +56,29 @@ def test_a_few_ppo_updates_raise_the_return(tmp_path, tiny):
         per_step.append(float(trainer.collector.storage.rewards.mean()))
     early, late = sum(per_step[:3]) / 3, sum(per_step[-3:]) / 3
     assert late > 2 * early, per_step
+
+
+def test_kickstart_term_adds_the_experts_negative_log_likelihood():
+    cfg = PPOConfig(kickstart_coef=0.5)
+    args = (torch.zeros(2), torch.zeros(2), torch.ones(2), torch.zeros(2), torch.zeros(2), torch.ones(2),
+            torch.ones(2), torch.tensor(0.0), cfg)
+    plain = ppo_loss(*args)
+    nll = torch.tensor([0.2, 1.0])
+    kicked = ppo_loss(*args, kickstart=nll)
+    assert kicked["kickstart"].item() == pytest.approx(0.6)
+    assert kicked["total"].item() == pytest.approx(plain["total"].item() + 0.5 * 0.6)
+    assert "kickstart" not in plain
+
+
+def test_kickstarted_ppo_needs_an_expert_and_moves_towards_it(tmp_path, tiny):
+    from huma.errors import HumaError
+    from huma.rl.toyenv import toy_expert
+
+    cfg = with_overrides(TrainConfig(net="tiny", num_envs=8, seed=0, checkpoint_interval=1000),
+                         ppo_num_steps=32, ppo_lr=2e-3, ppo_ppo_epoch=4, ppo_max_grad_norm=0.5, ppo_kickstart_coef=1.0)
+    env = ToyGoalEnv(cfg.num_envs, 32, max_steps=30, seed=0)
+    with pytest.raises(HumaError, match="kickstart_coef > 0 needs an expert"):
+        Trainer(cfg, env, tmp_path, progress=False)
+    trainer = Trainer(cfg, env, tmp_path, progress=False, expert=lambda obs, infos, previous: toy_expert(obs, infos))
+    nll = [trainer.train_update()["kickstart"] for _ in range(8)]
+    assert nll[-1] < 0.8 * nll[0], nll

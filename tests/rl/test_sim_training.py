@@ -56,3 +56,15 @@ def test_bc_from_astar_beats_a_random_policy(tmp_path, tiny):
 
     bc_return = _total_reward(envs, student, 96)
     assert bc_return > random_return + 1.0, (bc_return, random_return)
+
+
+def test_human_collision_penalty_reaches_every_world_and_rejects_bad_values():
+    from huma.errors import HumaError
+
+    envs, _ = make_sim_envs("smoke", 2, seed=0, human_collision_penalty=10.0)
+    assert {env.config.reward.human_collision for env in envs.envs} == {10.0}
+    default, _ = make_sim_envs("smoke", 1, seed=0)
+    assert default.envs[0].config.reward.human_collision == TrainConfig().human_collision_penalty == 0.015
+    for bad in (-1.0, float("nan")):
+        with pytest.raises(HumaError, match="human_collision_penalty"):
+            make_sim_envs("smoke", 1, seed=0, human_collision_penalty=bad)

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import torch
 
+from huma.config import RewardConfig
 from huma.errors import HumaError
 from huma.policies.rl import AuxConfig, NET_CONFIGS, parameter_table
 from huma.rl.bc import STUDENT_ACTIONS, BCConfig
@@ -47,6 +48,8 @@ def _add_common(p: argparse.ArgumentParser, algorithm: str) -> None:
     p.add_argument("--humans", type=int, default=None,
                    help="override every episode's human count for --env sim (0: navigation only)")
     p.add_argument("--step-preset", default="classic", help="step-size preset for --env sim (classic|falcon)")
+    p.add_argument("--human-collision-penalty", type=float, default=RewardConfig.human_collision,
+                   help="social reward's charge for a human collision (default: Falcon's 0.015)")
     p.add_argument("--num-envs", type=int, default=16, help="envs per process")
     p.add_argument("--total-steps", type=int, default=TrainConfig.total_steps, help="env steps over all processes")
     p.add_argument("--seed", type=int, default=0)
@@ -65,7 +68,8 @@ def _add_common(p: argparse.ArgumentParser, algorithm: str) -> None:
     for name, typ in _BC_FLAGS.items():
         p.add_argument(f"--bc-{name.replace('_', '-')}", dest=f"bc_{name}", type=int if typ == "int" else float,
                        default=None, help=f"BC {name} (default {getattr(BCConfig, name)})")
-    p.add_argument("--expert", choices=("teacher", "astar"), default="teacher", help="BC expert")
+    p.add_argument("--expert", choices=("teacher", "astar"), default="teacher",
+                   help="the privileged expert of BC and of PPO with --kickstart-coef")
     p.add_argument("--dagger", action="store_true", help="DAgger relabelling during BC")
     p.add_argument("--bc-student", dest="bc_student_action", choices=STUDENT_ACTIONS, default=None,
                    help="the student's executed action under DAgger: a softmax sample (default) or the argmax")
@@ -143,7 +147,8 @@ def config_from_args(args: argparse.Namespace, algorithm: str) -> TrainConfig:
     overrides = {k: v for k, v in vars(args).items() if k.startswith(("ppo_", "bc_")) and v is not None}
     episodes = "toy" if args.env == "toy" else args.episodes
     cfg = TrainConfig(algorithm=algorithm, net=args.config, episodes=episodes, crowd=args.crowd,
-                      humans=args.humans, step_preset=args.step_preset, num_envs=args.num_envs, total_steps=args.total_steps,
+                      humans=args.humans, step_preset=args.step_preset,
+                      human_collision_penalty=args.human_collision_penalty, num_envs=args.num_envs, total_steps=args.total_steps,
                       seed=args.seed, checkpoint_interval=args.checkpoint_interval, sync_frac=args.sync_frac,
                       init_from=args.init_from, reset_critic=args.reset_critic, aux=aux)
     cfg = with_overrides(cfg, **overrides)
@@ -153,7 +158,7 @@ def config_from_args(args: argparse.Namespace, algorithm: str) -> TrainConfig:
 
 
 def make_envs(args: argparse.Namespace, cfg: TrainConfig, rank: int):
-    """The training envs of one process, and the expert for BC (None for PPO)."""
+    """The training envs of one process, and the expert for BC or kickstarted PPO (else None)."""
     if args.env == "toy":
         from huma.rl.toyenv import ToyGoalEnv, toy_expert
 
@@ -162,8 +167,8 @@ def make_envs(args: argparse.Namespace, cfg: TrainConfig, rank: int):
     from huma.rl.simenv import make_sim_envs
 
     return make_sim_envs(args.episodes, cfg.num_envs, seed=cfg.seed + 1000 * rank, crowd=args.crowd,
-                         step_preset=args.step_preset, expert=args.expert if cfg.algorithm == "bc" else None,
-                         humans=cfg.humans)
+                         step_preset=args.step_preset, expert=args.expert if cfg.needs_expert else None,
+                         humans=cfg.humans, human_collision_penalty=cfg.human_collision_penalty)
 
 
 def run_train(args: argparse.Namespace) -> int:

@@ -3,6 +3,10 @@
 Defaults are Falcon's (``notes/falcon-benchmark.md`` §6): 128-step rollouts, 2 epochs, 2
 minibatches, clip 0.2, Adam lr 2.5e-4 / eps 1e-5, entropy 0.01, value 0.5, max grad norm 0.2,
 γ 0.99, τ 0.95, no advantage normalisation, no lr or clip decay.
+
+``kickstart_coef`` > 0 adds a distillation term towards a privileged expert's action on the
+states the policy visits (kickstarting, Schmitt et al. 2018), so that PPO can improve on a
+cloned policy without forgetting what it cloned; Falcon has no such term (0, the default).
 """
 
 from __future__ import annotations
@@ -34,6 +38,8 @@ class PPOConfig:
     use_clipped_value_loss: bool = True
     """habitat-baselines' PPO default; Falcon's yaml does not switch it off."""
     use_normalized_advantage: bool = False
+    kickstart_coef: float = 0.0
+    """λ_ks of :func:`ppo_loss`; > 0 needs an expert to label the rollouts (``--expert``)."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -41,7 +47,8 @@ class PPOConfig:
 
 def ppo_loss(new_logprobs: torch.Tensor, old_logprobs: torch.Tensor, advantages: torch.Tensor,
              new_values: torch.Tensor, old_values: torch.Tensor, returns: torch.Tensor,
-             entropy: torch.Tensor, aux_loss: torch.Tensor, cfg: PPOConfig) -> dict[str, torch.Tensor]:
+             entropy: torch.Tensor, aux_loss: torch.Tensor, cfg: PPOConfig,
+             kickstart: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
     """The PPO objective (Schulman et al. 2017, eqs. 7 and 9) as Falcon's ``rl/ppo/ppo.py`` sums it.
 
         ρ_t        = exp(log π(a_t|s_t) − log π_old(a_t|s_t))
@@ -49,8 +56,10 @@ def ppo_loss(new_logprobs: torch.Tensor, old_logprobs: torch.Tensor, advantages:
         V_clip     = V_old + clip(V − V_old, −ε, ε)
         L_value    = ½·E[max((V − R)², (V_clip − R)²)]      (½·E[(V − R)²] unclipped)
         L_total    = c_v·L_value + L_action − c_e·H[π] + Σ_heads 0.1·sigmoid(L_head)
+                     [+ λ_ks·L_ks,   L_ks = E[−log π(a*_t|s_t)]   with an expert's labels a*_t]
 
-    ``aux_loss`` is the already-scaled auxiliary sum (``AuxHeads.total``), β_main = 1.
+    ``aux_loss`` is the already-scaled auxiliary sum (``AuxHeads.total``), β_main = 1;
+    ``kickstart`` is the per-step −log π(a*|s), given only when ``cfg.kickstart_coef`` > 0.
     """
     if cfg.use_normalized_advantage:
         advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-5)
@@ -65,9 +74,13 @@ def ppo_loss(new_logprobs: torch.Tensor, old_logprobs: torch.Tensor, advantages:
         value_loss = 0.5 * ((new_values - returns) ** 2).mean()
     entropy = entropy.mean()
     total = cfg.value_loss_coef * value_loss + action_loss - cfg.entropy_coef * entropy + aux_loss
-    return {"total": total, "action": action_loss, "value": value_loss, "entropy": entropy,
-            "approx_kl": (old_logprobs - new_logprobs).mean().detach(),
-            "clip_frac": ((ratio - 1.0).abs() > cfg.clip_param).float().mean().detach()}
+    out = {"action": action_loss, "value": value_loss, "entropy": entropy,
+           "approx_kl": (old_logprobs - new_logprobs).mean().detach(),
+           "clip_frac": ((ratio - 1.0).abs() > cfg.clip_param).float().mean().detach()}
+    if kickstart is not None:
+        out["kickstart"] = kickstart.mean()
+        total = total + cfg.kickstart_coef * out["kickstart"]
+    return {"total": total, **out}
 
 
 GradSync = Callable[[list[nn.Parameter]], None]
@@ -82,12 +95,14 @@ class PPO:
         self.params = list(net.parameters()) + (list(aux.parameters()) if aux is not None else [])
         self.optimizer = torch.optim.Adam(self.params, lr=cfg.lr, eps=cfg.eps)
 
-    def evaluate(self, mb: Minibatch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
-        """(log π(a|s), V(s), H[π], raw aux losses) re-computed over a minibatch of sequences."""
+    def evaluate(self, mb: Minibatch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, dict[str, torch.Tensor],
+                                                torch.Tensor | None]:
+        """(log π(a|s), V(s), H[π], raw aux losses, −log π(a*|s) or None) over a minibatch of sequences."""
         out = self.net.forward_sequence(mb.depth, mb.pointgoal, mb.prev_actions, mb.masks, mb.hidden0)
         dist = Categorical(logits=out.logits)
         raw = self.aux.losses(out.features, mb.human_num, mb.human_future) if self.aux is not None else {}
-        return dist.log_prob(mb.actions), out.value, dist.entropy(), raw
+        kickstart = -dist.log_prob(mb.expert_actions) if self.cfg.kickstart_coef > 0 else None
+        return dist.log_prob(mb.actions), out.value, dist.entropy(), raw, kickstart
 
     def update(self, storage: RolloutStorage, generator: torch.Generator,
                grad_sync: GradSync | None = None) -> dict[str, float]:
@@ -95,10 +110,10 @@ class PPO:
         n = 0
         for _ in range(self.cfg.ppo_epoch):
             for mb in storage.minibatches(self.cfg.num_mini_batch, generator):
-                logp, value, entropy, raw = self.evaluate(mb)
+                logp, value, entropy, raw, kickstart = self.evaluate(mb)
                 aux_loss = self.aux.total(raw) if self.aux is not None else torch.zeros(())
                 losses = ppo_loss(logp, mb.logprobs, mb.advantages, value, mb.values, mb.returns,
-                                  entropy, aux_loss, self.cfg)
+                                  entropy, aux_loss, self.cfg, kickstart)
                 self.step(losses["total"], grad_sync)
                 for k, v in {**losses, **{f"aux_{k}": v for k, v in raw.items()}}.items():
                     sums[k] = sums.get(k, 0.0) + float(v.detach())

@@ -8,9 +8,12 @@ starting episodes from the seed before resetting.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from huma.actions import RL_ACTIONS
+from huma.config import RewardConfig
 from huma.errors import HumaError
 from huma.sim.vector import BatchedEnv
 
@@ -53,12 +56,16 @@ class PolicyExpert:
 
 
 def make_sim_envs(episodes: str, num_envs: int, seed: int, crowd: str = "falcon", step_preset: str = "classic",
-                  expert: str | None = None, humans: int | None = None):
+                  expert: str | None = None, humans: int | None = None,
+                  human_collision_penalty: float = RewardConfig.human_collision):
     """(envs, expert) for training; the expert is None unless one is named (BC)."""
     from huma.bench.sets import load_episode_set
     from huma.config import make_world_config
 
+    if not (human_collision_penalty >= 0 and np.isfinite(human_collision_penalty)):
+        raise HumaError(f"human_collision_penalty must be a finite number >= 0, got {human_collision_penalty!r}")
     episode_list = load_episode_set(episodes, humans=humans)
-    config = make_world_config(step_preset=step_preset, crowd_preset=crowd)
+    reward = replace(RewardConfig(), human_collision=float(human_collision_penalty))
+    config = make_world_config(step_preset=step_preset, crowd_preset=crowd, reward=reward)
     envs = SeededBatchedEnv(num_envs, episode_list, config, seed=seed, privileged_state=expert is not None)
     return envs, (PolicyExpert(envs, expert) if expert else None)

@@ -35,6 +35,7 @@ import torch
 import torch.nn.functional as F
 from torch.distributions import Categorical
 
+from huma.config import RewardConfig
 from huma.errors import HumaError
 from huma.policies.rl import FUTURE_CORNERS, MAX_HUMANS, PAD_VALUE, AuxConfig, AuxHeads, PointNavNet, get_net_config
 from huma.rl import checkpoint as ckpt
@@ -72,6 +73,8 @@ class TrainConfig:
     """Override every episode's human count (None: as stored); 0 trains pure point-goal navigation."""
     step_preset: str = "classic"
     """Step sizes the policy is trained under (docs/rl.md, the Falcon step-size ambiguity)."""
+    human_collision_penalty: float = RewardConfig.human_collision
+    """The social reward's charge for a human collision (Falcon's task yaml: 0.015; docs/rl.md)."""
     num_envs: int = 8
     total_steps: int = 1_000_000
     seed: int = 0
@@ -86,6 +89,11 @@ class TrainConfig:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    @property
+    def needs_expert(self) -> bool:
+        """BC clones an expert; PPO with kickstarting distils towards one."""
+        return self.algorithm == "bc" or self.ppo.kickstart_coef > 0
 
     def flat(self) -> dict:
         """One level of dotted keys, for hyper-parameter diffs."""
@@ -326,8 +334,9 @@ class Trainer:
                  ctx: DistContext | None = None, resume: bool = False, progress: bool = True,
                  expert: Expert | None = None):
         self.cfg, self.envs, self.run_dir, self.expert = cfg, envs, Path(run_dir), expert
-        if cfg.algorithm == "bc" and expert is None:
-            raise HumaError("algorithm 'bc' needs an expert policy (teacher or astar)")
+        if cfg.needs_expert and expert is None:
+            raise HumaError(f"algorithm {cfg.algorithm!r}" + (" with kickstart_coef > 0" if cfg.algorithm == "ppo" else "")
+                            + " needs an expert policy (teacher or astar)")
         self.device, self.ctx = torch.device(device), ctx or DistContext()
         if envs.num_envs < cfg.ppo.num_mini_batch:
             raise HumaError(f"num_envs={envs.num_envs} must be >= ppo.num_mini_batch={cfg.ppo.num_mini_batch}")
@@ -408,7 +417,9 @@ class Trainer:
             self.collector.next_rollout()
         t0 = time.perf_counter()
         update = self.update
-        if self.cfg.algorithm == "ppo":
+        if self.cfg.algorithm == "ppo" and self.cfg.ppo.kickstart_coef > 0:
+            behaviour = dagger_behaviour(self.expert, 0.0, self.generator, "sample")  # label, never execute
+        elif self.cfg.algorithm == "ppo":
             behaviour = sample_actions(self.generator)
         else:
             behaviour = dagger_behaviour(self.expert, self.cfg.bc.beta(self.env_steps), self.generator,
