@@ -1,11 +1,11 @@
-"""Policies by name: ``make_policy("astar")``, ``"orca"``, ``"teacher"``, ``"rl"``, ``"huma"``, ``"vlm"``."""
+"""Policies by name: ``make_policy("astar")``, ``"orca"``, ``"teacher"``, ``"explorer"``, ``"rl"``, ``"huma"``, ``"vlm"``."""
 
 from __future__ import annotations
 
 from huma.errors import HumaError
 from huma.policies.base import Policy
 
-POLICY_NAMES = ("astar", "orca", "teacher", "rl", "huma", "vlm")
+POLICY_NAMES = ("astar", "orca", "teacher", "explorer", "rl", "huma", "vlm")
 
 
 def make_policy(name: str, **kwargs) -> Policy:
@@ -22,6 +22,10 @@ def make_policy(name: str, **kwargs) -> Policy:
         from huma.policies.teacher import TeacherPolicy
 
         return TeacherPolicy(**kwargs)
+    if name == "explorer":
+        from huma.policies.explorer import ExplorerPolicy
+
+        return ExplorerPolicy(**kwargs)
     if name == "rl":
         from huma.policies.rl import make_rl_policy
 

@@ -10,6 +10,7 @@ the humans' predicted motion along their paths:
                             + w_ps · (1 − d_ik)      if d_ik < 1 m        personal space
                             + w_coll                 if d_ik < 0.55 + m ] collision (+margin m)
               + w_wall · (blocked moves)
+              + w_arrive · mean_k [not yet within 0.9 · success distance]   time to the goal
 
 and executes the first action of the cheapest sequence (receding horizon, replanning every
 step). ``plan(state, n, previous)`` returns the first n actions for the VLM's plan labels.
@@ -60,6 +61,10 @@ class TeacherConfig:
     detour_steps: int = 40
     detour_radius: float = 0.7
     detour_range: float = 4.0
+    # Off for the teacher (its recorded benchmark rows and VLM labels use 0). Within a step or two
+    # of the goal every sequence's mean distance is tiny, so turning sequences fall within
+    # ``keep_tolerance`` of going straight in and the keep-the-last-action rule can turn forever.
+    w_arrive: float = 0.0
 
 
 def candidate_sequences(horizon: int, allow_wait: bool) -> np.ndarray:
@@ -210,7 +215,7 @@ class TeacherPolicy(AStarPolicy):
         geo = np.where(np.isfinite(geo), geo, 100.0).reshape(n_seq, horizon)
         arrived = np.maximum.accumulate(geo < cfg.success_distance * 0.9, axis=1)
         geo = np.where(arrived, 0.0, geo)
-        cost = c.w_goal * geo.mean(axis=1) + c.w_wall * blocked.sum(axis=1)
+        cost = c.w_goal * geo.mean(axis=1) + c.w_wall * blocked.sum(axis=1) + c.w_arrive * (1.0 - arrived.mean(axis=1))
         if len(state.human_positions):
             humans = predict_humans(state, seqs.shape[1])  # (K, H, 2)
             d = np.linalg.norm(pos[:, None, :, :] - humans[None], axis=-1)  # (C, K, H)

@@ -68,7 +68,7 @@ def _add_common(p: argparse.ArgumentParser, algorithm: str) -> None:
     for name, typ in _BC_FLAGS.items():
         p.add_argument(f"--bc-{name.replace('_', '-')}", dest=f"bc_{name}", type=int if typ == "int" else float,
                        default=None, help=f"BC {name} (default {getattr(BCConfig, name)})")
-    p.add_argument("--expert", choices=("teacher", "astar"), default="teacher",
+    p.add_argument("--expert", choices=("teacher", "explorer", "astar"), default="teacher",
                    help="the privileged expert of BC and of PPO with --kickstart-coef")
     p.add_argument("--dagger", action="store_true", help="DAgger relabelling during BC")
     p.add_argument("--bc-student", dest="bc_student_action", choices=STUDENT_ACTIONS, default=None,

@@ -29,12 +29,12 @@ class SeededBatchedEnv(BatchedEnv):
 
 
 class PolicyExpert:
-    """N privileged ``Policy`` objects (``teacher`` or ``astar``) acting as one batched expert."""
+    """N privileged ``Policy`` objects (``teacher``, ``explorer`` or ``astar``) acting as one batched expert."""
 
     def __init__(self, envs: BatchedEnv, name: str):
         from huma.policies import make_policy
 
-        kwargs = {"actions": "rl"} if name == "teacher" else {}
+        kwargs = {"actions": "rl"} if name in ("teacher", "explorer") else {}
         self.envs, self.name = envs, name
         self.policies = [make_policy(name, **kwargs) for _ in range(envs.num_envs)]
 

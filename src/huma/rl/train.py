@@ -336,7 +336,7 @@ class Trainer:
         self.cfg, self.envs, self.run_dir, self.expert = cfg, envs, Path(run_dir), expert
         if cfg.needs_expert and expert is None:
             raise HumaError(f"algorithm {cfg.algorithm!r}" + (" with kickstart_coef > 0" if cfg.algorithm == "ppo" else "")
-                            + " needs an expert policy (teacher or astar)")
+                            + " needs an expert policy (teacher, explorer or astar)")
         self.device, self.ctx = torch.device(device), ctx or DistContext()
         if envs.num_envs < cfg.ppo.num_mini_batch:
             raise HumaError(f"num_envs={envs.num_envs} must be >= ppo.num_mini_batch={cfg.ppo.num_mini_batch}")
