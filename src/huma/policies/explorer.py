@@ -26,6 +26,7 @@ from numba import njit
 
 from huma.actions import Action
 from huma.policies.teacher import TeacherConfig, TeacherPolicy
+from huma.sim.geodesic import lowest_neighbour
 from huma.sim.scene import Scene
 
 PATH_CHECK_CELLS = 2000
@@ -98,15 +99,9 @@ def path_touches(field, fresh, res, ox, oy, x, y, radius, max_cells):
                 ni, nj = ci + di, cj + dj
                 if 0 <= ni < rows and 0 <= nj < cols and fresh[ni, nj] and (di * di + dj * dj) * res * res <= radius * radius:
                     return True
-        bi, bj, v = ci, cj, field[ci, cj]
-        if not math.isfinite(v):
+        if not math.isfinite(field[ci, cj]):
             return True
-        for di in range(-1, 2):
-            for dj in range(-1, 2):
-                ni, nj = ci + di, cj + dj
-                if 0 <= ni < rows and 0 <= nj < cols and field[ni, nj] < v:
-                    v = field[ni, nj]
-                    bi, bj = ni, nj
+        bi, bj = lowest_neighbour(field, ci, cj, field[ci, cj])
         if bi == ci and bj == cj:
             return False  # reached the goal's basin
         ci, cj = bi, bj

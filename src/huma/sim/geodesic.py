@@ -203,7 +203,7 @@ def path_length(points: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def _lowest_neighbour(field, i, j, limit):
+def lowest_neighbour(field, i, j, limit):
     """The 8-neighbour of (i, j) with the lowest field value below ``limit``, else (i, j)."""
     rows, cols = field.shape
     bi, bj, v = i, j, limit
@@ -232,13 +232,13 @@ def next_waypoint(field, free, resolution, ox, oy, x, y, lookahead_cells):
         return x, y, False
     if not np.isfinite(field[i, j]):
         # standing on a blocked cell (grid rounding at a wall): start from the best neighbour
-        i, j = _lowest_neighbour(field, i, j, np.inf)
+        i, j = lowest_neighbour(field, i, j, np.inf)
         if not np.isfinite(field[i, j]):
             return x, y, False
     ci, cj = i, j
     best_i, best_j = i, j
     for _ in range(lookahead_cells):
-        ni, nj = _lowest_neighbour(field, ci, cj, field[ci, cj])
+        ni, nj = lowest_neighbour(field, ci, cj, field[ci, cj])
         if ni == ci and nj == cj:
             break
         ci, cj = ni, nj
