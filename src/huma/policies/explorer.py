@@ -1,14 +1,15 @@
 """The optimistic explorer: the teacher planning on the map it has seen, unseen space assumed free.
 
-The ``teacher`` plans on the whole floor plan, so it turns towards a door the robot has never
-seen. A student that sees only depth cannot tell why, and a cloned student that guesses wrong
-ends up turning back and forth (docs/rl.md, "ping-pong" timeouts). The explorer gives labels
-that follow from what the robot has observed: it keeps the obstacles its depth camera has seen
+The ``teacher`` plans on the whole floor plan, so it may turn towards a door the robot has
+never seen, which a student that sees only depth cannot explain. The explorer gives labels that
+follow from what the robot has observed: it keeps the obstacles its depth camera has shown it
 this episode (a 2-D ray cast over the camera's field of view, one ray per image column, up to its
 range; obstacles lower than the camera do not block the view), assumes every unseen cell is free,
-and runs the teacher's social planner on that belief map. This is the classic "optimistic
-planning under an unknown map" of frontier-free exploration (Koenig & Likhachev's D* Lite
-setting). It still knows where the people are and where they walk, like the teacher.
+and runs the teacher's social planner on that belief map: the free-space assumption of planning
+in unknown terrain (Koenig & Likhachev, D* Lite). It still knows where the people are and where
+they walk, like the teacher. As a BC expert it did not beat the teacher: on the RL policy's own
+trajectories the two agree on 93–97 % of the steps (``benchmarks/probe_expert_agreement.py``,
+docs/rl.md).
 
 Re-planning the belief's geodesic field costs a clearance transform and a fast-marching pass
 (10–50 ms on a 5 cm grid), so it is redone only when a newly seen obstacle, grown by the robot
@@ -29,8 +30,8 @@ from huma.policies.teacher import TeacherConfig, TeacherPolicy
 from huma.sim.geodesic import lowest_neighbour
 from huma.sim.scene import Scene
 
-PATH_CHECK_CELLS = 2000
-NEARBY_M = 0.6  # obstacles this close are known in every direction (see ``sense_nearby``)  # the descent path is followed at most this far when checking for new walls
+PATH_CHECK_CELLS = 2000  # the descent path is followed at most this far when checking for new walls
+NEARBY_M = 0.6  # obstacles this close are known in every direction (see ``sense_nearby``)
 
 
 @njit(cache=True)
