@@ -9,7 +9,8 @@ the map its camera has shown it, unseen space free) label the state, both told t
 robot last executed, as under DAgger. It prints how often the policy's action matches each
 label and how often the two labels agree, plus the commonest (policy, explorer) pairs. If the
 teacher's labels were hard to imitate because they use map knowledge the robot lacks, the two
-labels would disagree often on the policy's own states.
+labels would disagree often on the policy's own states. The policy's agreement with the
+explorer is also split by the goal's bearing and by the distance to the nearest person.
 """
 
 from __future__ import annotations
@@ -17,11 +18,24 @@ from __future__ import annotations
 import argparse
 import collections
 
+import numpy as np
 from tqdm import tqdm
 
 from huma.bench.sets import load_episode_set
 from huma.policies import make_policy
 from huma.sim.env import SocialNavEnv
+
+
+BEARING_BINS_DEG = (0, 30, 90, 150, 180)
+
+
+def situation(obs: dict, info: dict) -> tuple[str, str]:
+    """(goal bearing bin, people near or not) of one step."""
+    bearing = abs(np.degrees(float(obs["pointgoal"][1])))
+    k = min(int(np.searchsorted(BEARING_BINS_DEG, bearing, side="right")), len(BEARING_BINS_DEG) - 1)
+    people = info["world"].human_positions
+    near = len(people) > 0 and np.linalg.norm(people - info["world"].robot_position, axis=1).min() < 2.0
+    return f"goal {BEARING_BINS_DEG[k - 1]}-{BEARING_BINS_DEG[k]} deg", "person within 2 m" if near else "nobody within 2 m"
 
 
 def main() -> None:
@@ -36,6 +50,7 @@ def main() -> None:
     policy = make_policy("rl", checkpoint=args.checkpoint)
     counts: collections.Counter = collections.Counter()
     pairs: collections.Counter = collections.Counter()
+    split: dict[str, list[int]] = collections.defaultdict(lambda: [0, 0])
     for k in tqdm(range(len(episodes)), desc="episodes"):
         obs, info = env.reset(options={"episode_index": k})
         policy.reset({"episode": env.world.episode, "config": env.config})
@@ -48,12 +63,21 @@ def main() -> None:
             a = policy.act(obs, info)
             counts.update(steps=1, policy_teacher=a == t, policy_explorer=a == e, teacher_explorer=t == e)
             pairs[(a.name, e.name)] += 1
+            for key in situation(obs, info):
+                split[key][0] += 1
+                split[key][1] += a == e
             obs, _, terminated, truncated, info = env.step(a)
             told, done = {**obs, "last_action": int(a)}, terminated or truncated
     n = counts["steps"]
     print(f"{n} steps in {len(episodes)} episodes")
     for key in ("policy_teacher", "policy_explorer", "teacher_explorer"):
         print(f"  agreement {key.replace('_', ' = ')}: {counts[key] / n:.3f}")
+    order = [f"goal {lo}-{hi} deg" for lo, hi in zip(BEARING_BINS_DEG, BEARING_BINS_DEG[1:])]
+    for key in order + ["nobody within 2 m", "person within 2 m"]:
+        if key not in split:
+            continue
+        steps, agree = split[key]
+        print(f"  {key}: {steps / n:.3f} of the steps, policy = explorer on {agree / steps:.3f}")
     print("  commonest (policy, explorer) actions:", ", ".join(f"{p}/{e} {c / n:.3f}" for (p, e), c in pairs.most_common(8)))
 
 
