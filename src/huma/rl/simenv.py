@@ -58,7 +58,7 @@ class PolicyExpert:
 def make_sim_envs(episodes: str, num_envs: int, seed: int, crowd: str = "falcon", step_preset: str = "classic",
                   expert: str | None = None, humans: int | None = None,
                   human_collision_penalty: float = RewardConfig.human_collision):
-    """(envs, expert) for training; the expert is None unless one is named (BC)."""
+    """(envs, expert) for training; the expert is None unless one is named (BC, kickstarted PPO)."""
     from huma.bench.sets import load_episode_set
     from huma.config import make_world_config
 
