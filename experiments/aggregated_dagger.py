@@ -1,0 +1,206 @@
+"""DAgger with dataset aggregation (Ross et al. 2011's original loop), as an experiment.
+
+``huma train bc --dagger`` relabels the student's states as it goes and trains on each rollout
+twice before discarding it. This script instead keeps every labelled rollout on disk and fits
+the student to all of them for several epochs, once per iteration:
+
+    for i = 0, 1, ...:
+        collect: π_i drives (its argmax; the teacher's action with probability β), the teacher
+                 labels every state; each 128-step rollout of 16 envs becomes one shard
+        fit:     π_{i+1} = π_i trained on the shards of iterations 0..i,
+                 L = CE(π(·|s_t), a*_t) over whole 128-step sequences (truncated BPTT from the
+                 LSTM state the collecting policy had at the shard's first step)
+
+The fit step reuses each sample ~10 times per iteration at ~4,500 samples/s on two AMD cores,
+where the simulator labels ~350 samples/s per core, so labels are no longer the bottleneck.
+Results and the exact commands: docs/rl.md, "DAgger with dataset aggregation".
+
+    python experiments/aggregated_dagger.py collect --weights W --episodes E --out DIR --seed S
+    python experiments/aggregated_dagger.py fit --init W --data DIR... --holdout DIR --out W2
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from safetensors.torch import load_file, save_file
+from torch import nn
+
+from huma.rl.bc import dagger_behaviour
+from huma.rl.checkpoint import load_inference, save_inference
+from huma.rl.simenv import make_sim_envs
+from huma.rl.train import Collector
+
+ROLLOUT_STEPS = 128
+NUM_ENVS = 16
+
+
+def collect(a: argparse.Namespace) -> None:
+    """Write ``a.steps`` DAgger-labelled env steps as shards; ``human_distance`` is kept for analysis."""
+    torch.set_num_threads(1)
+    torch.manual_seed(a.seed)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    net = load_inference(a.weights)
+    net.eval()
+    envs, expert = make_sim_envs(a.episodes, NUM_ENVS, a.seed, expert="teacher")
+    col = Collector(envs, net, ROLLOUT_STEPS, torch.device("cpu"), window=200, want_privileged=False)
+    col.restart(a.seed)
+    gen = torch.Generator().manual_seed(a.seed)
+    total, shard, t0 = 0, 0, time.time()
+    while total < a.steps:
+        near: list[list[float]] = []
+        inner = dagger_behaviour(expert, a.beta, gen, a.student)
+
+        def behaviour(logits, obs, infos, previous):
+            near.append([float(np.min(np.linalg.norm(i["world"].human_positions - i["world"].robot_position, axis=-1),
+                                      initial=99.0)) for i in infos])
+            return inner(logits, obs, infos, previous)
+
+        n = col.collect(behaviour)
+        st = col.storage
+        save_file({
+            "depth": st.depth[:n].to(torch.float16).contiguous(),
+            "pointgoal": st.pointgoal[:n].contiguous(),
+            "prev_actions": st.prev_actions[:n].contiguous(),
+            "masks": st.masks[:n].contiguous(),
+            "hidden0": st.hidden0.contiguous(),
+            "expert_actions": st.expert_actions[:n].contiguous(),
+            "actions": st.actions[:n].contiguous(),
+            "human_distance": torch.tensor(near, dtype=torch.float32),
+        }, str(out / f"shard{shard:05d}.safetensors"))
+        shard += 1
+        total += n * NUM_ENVS
+        col.next_rollout()
+        agree = float((st.actions[:n] == st.expert_actions[:n]).float().mean())
+        w = col.window_means()
+        print(f"{total} steps {total / (time.time() - t0):.0f} sps agree {agree:.3f} "
+              f"SR {w.get('success', float('nan')):.2f} eps {col.episodes}", flush=True)
+
+
+def load_shards(dirs: list[str]) -> list[dict[str, torch.Tensor]]:
+    """Every full-length shard under ``dirs`` (a shorter last rollout is skipped)."""
+    seqs = []
+    for d in dirs:
+        files = sorted(Path(d).glob("shard*.safetensors"))
+        if not files:
+            sys.exit(f"{d}: no shard*.safetensors files; run 'collect' into it first")
+        for f in files:
+            s = load_file(str(f))
+            if s["depth"].shape[0] == ROLLOUT_STEPS:
+                seqs.append(s)
+    return seqs
+
+
+def batch(shards: list[dict[str, torch.Tensor]], idx: list[tuple[int, int]]):
+    """Sequences ``(shard, env)`` stacked and flattened time-major, as ``forward_sequence`` takes them."""
+    def cat(key):
+        return torch.stack([shards[s][key][:, e] for s, e in idx], dim=1)  # (T, B, ...)
+
+    depth = cat("depth").float()
+    t, b = depth.shape[:2]
+
+    def flat(x):
+        return x.reshape(t * b, *x.shape[2:])
+
+    hidden0 = torch.stack([shards[s]["hidden0"][e] for s, e in idx])
+    return flat(depth), flat(cat("pointgoal")), flat(cat("prev_actions")), flat(cat("masks")), hidden0, \
+        flat(cat("expert_actions"))
+
+
+@torch.no_grad()
+def holdout_accuracy(net, shards) -> dict[str, float]:
+    """Argmax agreement with the labels, overall and with the goal within 30° of the heading."""
+    if not shards:
+        return {}
+    net.eval()
+    hit = n = ahead_hit = ahead_n = 0
+    for s in range(0, len(shards), 4):
+        idx = [(k, e) for k in range(s, min(s + 4, len(shards))) for e in range(NUM_ENVS)]
+        depth, goal, prev, masks, h0, labels = batch(shards, idx)
+        ok = net.forward_sequence(depth, goal, prev, masks, h0).logits.argmax(-1) == labels
+        hit += int(ok.sum())
+        n += len(ok)
+        ahead = goal[:, 1].abs() < math.radians(30)
+        ahead_hit += int(ok[ahead].sum())
+        ahead_n += int(ahead.sum())
+    net.train()
+    return {"acc": hit / n, "acc_ahead": ahead_hit / max(1, ahead_n)}
+
+
+def fit(a: argparse.Namespace) -> None:
+    torch.set_num_threads(a.threads)
+    torch.manual_seed(a.seed)
+    train, hold = load_shards(a.data), load_shards(a.holdout)
+    print(f"train {len(train)} shards ({len(train) * NUM_ENVS * ROLLOUT_STEPS} samples), "
+          f"holdout {len(hold)} shards", flush=True)
+    net = load_inference(a.init)
+    params = list(net.parameters())
+    opt = torch.optim.Adam(params, lr=a.lr, eps=1e-5)
+    print("epoch 0", holdout_accuracy(net, hold), flush=True)
+    all_idx = [(s, e) for s in range(len(train)) for e in range(NUM_ENVS)]
+    steps_per_epoch = len(all_idx) // a.batch_seqs
+    total = int(a.epochs * steps_per_epoch)
+    g = torch.Generator().manual_seed(a.seed)
+    t0, step = time.time(), 0
+    run_loss = run_acc = 0.0
+    while step < total:
+        perm = torch.randperm(len(all_idx), generator=g).tolist()
+        for i in range(0, len(perm) - a.batch_seqs + 1, a.batch_seqs):
+            if step >= total:
+                break
+            depth, goal, prev, masks, h0, labels = batch(train, [all_idx[j] for j in perm[i:i + a.batch_seqs]])
+            out = net.forward_sequence(depth, goal, prev, masks, h0)
+            loss = F.cross_entropy(out.logits, labels)
+            opt.zero_grad(set_to_none=False)
+            loss.backward()
+            nn.utils.clip_grad_norm_(params, 2.0)
+            opt.step()
+            run_loss += float(loss.detach())
+            run_acc += float((out.logits.argmax(-1) == labels).float().mean())
+            step += 1
+            if step % 50 == 0:
+                print(f"step {step}/{total} loss {run_loss / 50:.3f} acc {run_acc / 50:.3f} "
+                      f"{step * a.batch_seqs * ROLLOUT_STEPS / (time.time() - t0):.0f} samples/s", flush=True)
+                run_loss = run_acc = 0.0
+            if step % steps_per_epoch == 0 or step == total:
+                print(f"epoch {step / steps_per_epoch:.2f}", holdout_accuracy(net, hold), flush=True)
+                save_inference(a.out, net, {"recipe": "experiments/aggregated_dagger.py fit"})
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    c = sub.add_parser("collect", help="label the student's own states with the teacher, into shards")
+    c.add_argument("--weights", required=True, help="the student (inference .safetensors)")
+    c.add_argument("--episodes", required=True, help="episode set name or file")
+    c.add_argument("--out", required=True, help="shard directory")
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--beta", type=float, default=0.2, help="probability of executing the teacher's action")
+    c.add_argument("--student", default="argmax", choices=("argmax", "sample"))
+    c.add_argument("--steps", type=int, default=300_000)
+    c.set_defaults(func=collect)
+    f = sub.add_parser("fit", help="train on every shard collected so far")
+    f.add_argument("--init", required=True, help="starting weights (inference .safetensors)")
+    f.add_argument("--data", nargs="+", required=True, help="shard directories to train on")
+    f.add_argument("--holdout", nargs="*", default=[], help="shard directories to measure agreement on")
+    f.add_argument("--out", required=True, help="output weights, rewritten after every epoch")
+    f.add_argument("--epochs", type=float, default=3)
+    f.add_argument("--lr", type=float, default=5e-4)
+    f.add_argument("--batch-seqs", type=int, default=16, help="128-step sequences per minibatch")
+    f.add_argument("--threads", type=int, default=2)
+    f.add_argument("--seed", type=int, default=0)
+    f.set_defaults(func=fit)
+    a = p.parse_args()
+    a.func(a)
+
+
+if __name__ == "__main__":
+    main()
