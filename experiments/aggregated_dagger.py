@@ -35,7 +35,7 @@ from torch import nn
 
 from huma.rl.bc import dagger_behaviour
 from huma.rl.checkpoint import load_inference, save_inference
-from huma.rl.simenv import make_sim_envs
+from huma.rl.simenv import PolicyExpert, make_sim_envs
 from huma.rl.train import Collector
 
 ROLLOUT_STEPS = 128
@@ -51,6 +51,9 @@ def collect(a: argparse.Namespace) -> None:
     net = load_inference(a.weights)
     net.eval()
     envs, expert = make_sim_envs(a.episodes, NUM_ENVS, a.seed, expert="teacher")
+    if a.teacher_w_ps is not None or a.teacher_w_prox is not None:
+        weights = {"w_ps": a.teacher_w_ps, "w_prox": a.teacher_w_prox}
+        expert = PolicyExpert(envs, "teacher", **{k: v for k, v in weights.items() if v is not None})
     col = Collector(envs, net, ROLLOUT_STEPS, torch.device("cpu"), window=200, want_privileged=False)
     col.restart(a.seed)
     gen = torch.Generator().manual_seed(a.seed)
@@ -186,6 +189,8 @@ def main() -> None:
     c.add_argument("--beta", type=float, default=0.2, help="probability of executing the teacher's action")
     c.add_argument("--student", default="argmax", choices=("argmax", "sample"))
     c.add_argument("--steps", type=int, default=300_000)
+    c.add_argument("--teacher-w-ps", type=float, default=None, help="the labelling teacher's personal-space weight")
+    c.add_argument("--teacher-w-prox", type=float, default=None, help="the labelling teacher's proximity weight")
     c.set_defaults(func=collect)
     f = sub.add_parser("fit", help="train on every shard collected so far")
     f.add_argument("--init", required=True, help="starting weights (inference .safetensors)")

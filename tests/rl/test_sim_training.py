@@ -68,3 +68,17 @@ def test_human_collision_penalty_reaches_every_world_and_rejects_bad_values():
     for bad in (-1.0, float("nan")):
         with pytest.raises(HumaError, match="human_collision_penalty"):
             make_sim_envs("smoke", 1, seed=0, human_collision_penalty=bad)
+
+
+def test_policy_expert_passes_cost_weights_to_every_teacher_and_labels_with_them():
+    from huma.rl.simenv import PolicyExpert
+
+    envs, default = make_sim_envs("smoke", 2, seed=0, expert="teacher")
+    polite = PolicyExpert(envs, "teacher", w_ps=3.0, w_prox=0.5)
+    assert [p.config.w_ps for p in polite.policies] == [3.0, 3.0]
+    assert [p.config.w_prox for p in polite.policies] == [0.5, 0.5]
+    assert all(p.config.actions == "rl" for p in polite.policies)
+    assert default.policies[0].config.w_ps == 1.0
+    obs, infos = envs.reset(seed=0)
+    labels = polite(obs, infos, np.full(2, -1))
+    assert all(int(a) in {int(x) for x in RL_ACTIONS} for a in labels)

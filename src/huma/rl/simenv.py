@@ -31,10 +31,11 @@ class SeededBatchedEnv(BatchedEnv):
 class PolicyExpert:
     """N privileged ``Policy`` objects (``teacher``, ``explorer`` or ``astar``) acting as one batched expert."""
 
-    def __init__(self, envs: BatchedEnv, name: str):
+    def __init__(self, envs: BatchedEnv, name: str, **overrides):
+        """``overrides``: constructor arguments of the expert (e.g. the teacher's cost weights)."""
         from huma.policies import make_policy
 
-        kwargs = {"actions": "rl"} if name in ("teacher", "explorer") else {}
+        kwargs = {"actions": "rl", **overrides} if name in ("teacher", "explorer") else overrides
         self.envs, self.name = envs, name
         self.policies = [make_policy(name, **kwargs) for _ in range(envs.num_envs)]
 
