@@ -35,7 +35,7 @@ from torch import nn
 
 from huma.rl.bc import dagger_behaviour
 from huma.rl.checkpoint import load_inference, save_inference
-from huma.rl.simenv import PolicyExpert, make_sim_envs
+from huma.rl.simenv import make_sim_envs
 from huma.rl.train import Collector
 
 ROLLOUT_STEPS = 128
@@ -50,23 +50,23 @@ def collect(a: argparse.Namespace) -> None:
     out.mkdir(parents=True, exist_ok=True)
     net = load_inference(a.weights)
     net.eval()
-    envs, expert = make_sim_envs(a.episodes, NUM_ENVS, a.seed, expert="teacher")
-    if a.teacher_w_ps is not None or a.teacher_w_prox is not None:
-        weights = {"w_ps": a.teacher_w_ps, "w_prox": a.teacher_w_prox}
-        expert = PolicyExpert(envs, "teacher", **{k: v for k, v in weights.items() if v is not None})
+    weights = {"w_ps": a.teacher_w_ps, "w_prox": a.teacher_w_prox}
+    envs, expert = make_sim_envs(a.episodes, NUM_ENVS, a.seed, expert="teacher",
+                                 expert_overrides={k: v for k, v in weights.items() if v is not None})
     col = Collector(envs, net, ROLLOUT_STEPS, torch.device("cpu"), window=200, want_privileged=False)
     col.restart(a.seed)
     gen = torch.Generator().manual_seed(a.seed)
+    dagger = dagger_behaviour(expert, a.beta, gen, a.student)
+    near: list[list[float]] = []  # nearest person per step and env, for the current rollout
+
+    def behaviour(logits, obs, infos, previous):
+        near.append([float(np.min(np.linalg.norm(i["world"].human_positions - i["world"].robot_position, axis=-1),
+                                  initial=99.0)) for i in infos])
+        return dagger(logits, obs, infos, previous)
+
     total, shard, t0 = 0, 0, time.time()
     while total < a.steps:
-        near: list[list[float]] = []
-        inner = dagger_behaviour(expert, a.beta, gen, a.student)
-
-        def behaviour(logits, obs, infos, previous):
-            near.append([float(np.min(np.linalg.norm(i["world"].human_positions - i["world"].robot_position, axis=-1),
-                                      initial=99.0)) for i in infos])
-            return inner(logits, obs, infos, previous)
-
+        near.clear()
         n = col.collect(behaviour)
         st = col.storage
         save_file({

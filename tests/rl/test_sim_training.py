@@ -71,10 +71,8 @@ def test_human_collision_penalty_reaches_every_world_and_rejects_bad_values():
 
 
 def test_policy_expert_passes_cost_weights_to_every_teacher_and_labels_with_them():
-    from huma.rl.simenv import PolicyExpert
-
-    envs, default = make_sim_envs("smoke", 2, seed=0, expert="teacher")
-    polite = PolicyExpert(envs, "teacher", w_ps=3.0, w_prox=0.5)
+    envs, polite = make_sim_envs("smoke", 2, seed=0, expert="teacher", expert_overrides={"w_ps": 3.0, "w_prox": 0.5})
+    _, default = make_sim_envs("smoke", 1, seed=0, expert="teacher")
     assert [p.config.w_ps for p in polite.policies] == [3.0, 3.0]
     assert [p.config.w_prox for p in polite.policies] == [0.5, 0.5]
     assert all(p.config.actions == "rl" for p in polite.policies)

@@ -58,8 +58,11 @@ class PolicyExpert:
 
 def make_sim_envs(episodes: str, num_envs: int, seed: int, crowd: str = "falcon", step_preset: str = "classic",
                   expert: str | None = None, humans: int | None = None,
-                  human_collision_penalty: float = RewardConfig.human_collision):
-    """(envs, expert) for training; the expert is None unless one is named (BC, kickstarted PPO)."""
+                  human_collision_penalty: float = RewardConfig.human_collision,
+                  expert_overrides: dict | None = None):
+    """(envs, expert) for training; the expert is None unless one is named (BC, kickstarted PPO).
+
+    ``expert_overrides``: constructor arguments of the expert (e.g. the teacher's cost weights)."""
     from huma.bench.sets import load_episode_set
     from huma.config import make_world_config
 
@@ -69,4 +72,4 @@ def make_sim_envs(episodes: str, num_envs: int, seed: int, crowd: str = "falcon"
     reward = replace(RewardConfig(), human_collision=float(human_collision_penalty))
     config = make_world_config(step_preset=step_preset, crowd_preset=crowd, reward=reward)
     envs = SeededBatchedEnv(num_envs, episode_list, config, seed=seed, privileged_state=expert is not None)
-    return envs, (PolicyExpert(envs, expert) if expert else None)
+    return envs, (PolicyExpert(envs, expert, **(expert_overrides or {})) if expert else None)
