@@ -110,6 +110,7 @@ def cmd_eval(args) -> int:
     from huma.bench.runner import evaluate, parse_shard, summarize
     from huma.bench.sets import load_episode_set
     from huma.bench.tables import markdown_table
+    from huma.metrics import outcome_breakdown
 
     if args.workers < 1:
         raise HumaError(f"--workers must be >= 1, got {args.workers}")
@@ -128,6 +129,8 @@ def cmd_eval(args) -> int:
     cols = ["method", "episodes", "SR", "SPL", "PSC", "H-Coll", "steps/s"]
     cols += [k for k in ("vlm_calls", "vlm_step_share", "vlm_ms_per_call", "vlm_fallbacks") if k in summary]
     print(markdown_table([summary], cols))
+    print("\nby outcome:")
+    print(markdown_table(outcome_breakdown(rows), ["outcome", "episodes", "PSC", "steps"]))
     print(f"per-episode results: {Path(args.out) / 'episodes.jsonl'}")
     return 0
 

@@ -133,3 +133,33 @@ def aggregate(rows: list[dict]) -> dict:
         "PSC": mean("psc"),
         "H-Coll": mean("human_collision"),
     }
+
+
+OUTCOMES = ("success", "human collision", "wrong stop", "step limit")
+
+
+def outcome(row: dict) -> str:
+    """How an episode ended: reached the goal, touched a person, called STOP away from the goal
+    (which ends it unless ``stop_ends_episode`` is off), or none of these: the step limit."""
+    if row["success"]:
+        return "success"
+    if row["human_collision"]:
+        return "human collision"
+    return "wrong stop" if row.get("stop_called") else "step limit"
+
+
+def outcome_breakdown(rows: list[dict]) -> list[dict]:
+    """Episodes, mean PSC (%) and mean steps per :func:`outcome`.
+
+    PSC is a per-episode ratio, so the way episodes end shapes the mean: a policy that spends its
+    step limit turning in an empty room scores near 100 there, while one that hesitates beside a
+    person before being bumped scores low, whatever its route does in the episodes it finishes.
+    """
+    table = []
+    for name in OUTCOMES:
+        group = [r for r in rows if outcome(r) == name]
+        if group:
+            table.append({"outcome": name, "episodes": len(group),
+                          "PSC": 100.0 * float(np.mean([r["psc"] for r in group])),
+                          "steps": float(np.mean([r["steps"] for r in group]))})
+    return table

@@ -3,7 +3,7 @@ import pytest
 
 from huma.actions import Action
 from huma.config import WorldConfig
-from huma.metrics import EpisodeMetrics, aggregate, psc, spl
+from huma.metrics import EpisodeMetrics, aggregate, outcome_breakdown, psc, spl
 from huma.sim.episodes import Episode, HumanSpec
 from huma.sim.world import World
 
@@ -74,3 +74,14 @@ def test_aggregate_is_percent():
     rows = [dict(success=True, spl=0.5, psc=1.0, human_collision=False), dict(success=False, spl=0.0, psc=0.5, human_collision=True)]
     a = aggregate(rows)
     assert a["SR"] == 50.0 and a["SPL"] == 25.0 and a["PSC"] == 75.0 and a["H-Coll"] == 50.0
+
+
+def test_outcome_breakdown_groups_psc_and_steps_by_how_episodes_ended():
+    row = lambda success, coll, stop, p, steps: dict(success=success, human_collision=coll, stop_called=stop,  # noqa: E731
+                                                     psc=p, steps=steps)
+    rows = [row(True, False, True, 1.0, 40), row(False, True, False, 0.5, 20), row(False, True, False, 0.7, 30),
+            row(False, False, False, 0.9, 500)]
+    table = outcome_breakdown(rows)
+    assert [r["outcome"] for r in table] == ["success", "human collision", "step limit"]  # no wrong stop: no row
+    assert table[1]["episodes"] == 2 and table[1]["PSC"] == pytest.approx(60.0) and table[1]["steps"] == 25.0
+    assert table[2]["PSC"] == pytest.approx(90.0)
