@@ -288,3 +288,36 @@ def test_the_stuck_trigger_can_be_switched_off():
         make_huma_policy(reasoner="teacher", stuck_steps="soon")
     with pytest.raises(HumaError, match="huma only"):
         make_vlm_policy(reasoner="teacher", stuck_turns=36)
+
+
+def test_teacher_margin_growth_only_adds_collision_charges_and_some_near_people():
+    """``margin_growth`` widens the collision disk further down the horizon: it only adds
+    (discounted) collision charges, and with a person close some sequence pays one."""
+    from huma.bench.sets import load_episode_set
+    from huma.policies.teacher import TeacherPolicy
+    from huma.sim.env import SocialNavEnv
+
+    env = SocialNavEnv(load_episode_set("smoke"), seed=0)
+    for index in range(6):
+        obs, info = env.reset(options={"episode_index": index})
+        teacher = TeacherPolicy()
+        teacher.reset({"episode": env.world.episode, "config": env.config})
+        for _ in range(200):
+            state = info["world"]
+            near = np.linalg.norm(state.human_positions - state.robot_position, axis=-1)
+            if len(near) and near.min() < 1.5:
+                break
+            obs, _, terminated, truncated, info = env.step(teacher.act(obs, info))
+            if terminated or truncated:
+                break
+        else:
+            continue
+        if len(near) and near.min() < 1.5:
+            break
+    assert near.min() < 1.5, "no smoke episode brings a person within 1.5 m"
+    base = teacher.scores(state, teacher.seqs)
+    wider = TeacherPolicy(margin_growth=0.1)
+    wider.reset({"episode": env.world.episode, "config": env.config})
+    extra = wider.scores(state, wider.seqs) - base
+    assert (extra >= 0).all() and (extra > 0).any()
+    assert extra.max() <= wider.config.w_coll * len(near) * wider.config.horizon  # only w_coll charges

@@ -8,7 +8,7 @@ the humans' predicted motion along their paths:
                                                                  (0 once within 0.2 m)
               + Σ_k γ^k Σ_i [ w_prox · exp(−d_ik)   if d_ik < 2 m        proximity
                             + w_ps · (1 − d_ik)      if d_ik < 1 m        personal space
-                            + w_coll                 if d_ik < 0.55 + m ] collision (+margin m)
+                            + w_coll                 if d_ik < 0.55 + m + g·k ] collision (+margin)
               + w_wall · (blocked moves)
               + w_arrive · mean_k [not yet within 0.9 · success distance]   time to the goal
 
@@ -53,6 +53,11 @@ class TeacherConfig:
     w_ps: float = 1.0
     w_coll: float = 50.0
     collision_margin: float = 0.15
+    # Metres added to the collision margin per horizon step: the predicted positions further ahead
+    # are trusted less, so the plan keeps out of where a person may be in a second or two rather
+    # than turning in place and counting on them to pass (a student that cannot predict them is
+    # bumped doing that; docs/rl.md, "Who walks into whom"). 0 (off) for the recorded rows.
+    margin_growth: float = 0.0
     w_wall: float = 0.05
     gamma: float = 0.9
     actions: str = "all"  # "all" (six actions) or "rl" (STOP/FORWARD/LEFT/RIGHT, for BC)
@@ -223,10 +228,17 @@ class TeacherPolicy(AStarPolicy):
             risk = (
                 c.w_prox * np.where(d < 2.0, np.exp(-d), 0.0)
                 + c.w_ps * np.clip(1.0 - d, 0.0, None)
-                + c.w_coll * (d < cfg.human_collision_distance + (0.02 if self._squeeze else c.collision_margin))
+                + c.w_coll * (d < cfg.human_collision_distance + self._margins(seqs.shape[1]))
             )
             cost += (risk * disc).sum(axis=(1, 2))
         return cost
+
+    def _margins(self, horizon: int) -> np.ndarray | float:
+        """The collision margin at each horizon step (squeezing past: 2 cm, no growth)."""
+        c = self.config
+        if self._squeeze:
+            return 0.02
+        return c.collision_margin + c.margin_growth * np.arange(horizon)
 
     def plan(self, state, n: int, field: np.ndarray | None = None, previous: Action | None = None) -> list[Action]:
         """The first ``n`` actions of the chosen sequence (STOP first when at the goal).
