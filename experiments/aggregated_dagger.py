@@ -15,8 +15,14 @@ The fit step reuses each sample ~10 times per iteration at ~4,500 samples/s on t
 where the simulator labels ~350 samples/s per core, so labels are no longer the bottleneck.
 Results and the exact commands: docs/rl.md, "DAgger with dataset aggregation".
 
-    python experiments/aggregated_dagger.py collect --weights W --episodes E --out DIR --seed S
-    python experiments/aggregated_dagger.py fit --init W --data DIR... --holdout DIR --out W2
+    python experiments/aggregated_dagger.py collect --weights W --episodes E --out DIR --seed S [--privileged]
+    python experiments/aggregated_dagger.py fit --init W --data DIR... --holdout DIR --out W2 \
+        [--far-only DIR...] [--aux [--aux-plain]]
+    python experiments/aggregated_dagger.py agreement --weights W --episodes E --teacher-w-ps 3
+
+``agreement`` measures where a reweighted teacher's labels differ from the default one's, which
+``fit --far-only`` uses to keep only the default labels the two teachers share; ``--privileged``
+and ``--aux`` add Falcon's auxiliary heads (count, positions, future paths) to the fit.
 """
 
 from __future__ import annotations
@@ -33,13 +39,20 @@ import torch.nn.functional as F
 from safetensors.torch import load_file, save_file
 from torch import nn
 
+from huma.policies.rl import AuxConfig, AuxHeads
 from huma.rl.bc import dagger_behaviour
 from huma.rl.checkpoint import load_inference, save_inference
-from huma.rl.simenv import make_sim_envs
+from huma.rl.simenv import PolicyExpert, make_sim_envs
 from huma.rl.train import Collector
 
 ROLLOUT_STEPS = 128
 NUM_ENVS = 16
+
+
+def nearest_person(infos: list[dict]) -> np.ndarray:
+    """Each env's distance to its nearest person, metres (99 with nobody there)."""
+    return np.array([np.min(np.linalg.norm(i["world"].human_positions - i["world"].robot_position, axis=-1),
+                            initial=99.0) for i in infos])
 
 
 def collect(a: argparse.Namespace) -> None:
@@ -53,15 +66,14 @@ def collect(a: argparse.Namespace) -> None:
     weights = {"w_ps": a.teacher_w_ps, "w_prox": a.teacher_w_prox}
     envs, expert = make_sim_envs(a.episodes, NUM_ENVS, a.seed, expert="teacher",
                                  expert_overrides={k: v for k, v in weights.items() if v is not None})
-    col = Collector(envs, net, ROLLOUT_STEPS, torch.device("cpu"), window=200, want_privileged=False)
+    col = Collector(envs, net, ROLLOUT_STEPS, torch.device("cpu"), window=200, want_privileged=a.privileged)
     col.restart(a.seed)
     gen = torch.Generator().manual_seed(a.seed)
     dagger = dagger_behaviour(expert, a.beta, gen, a.student)
     near: list[list[float]] = []  # nearest person per step and env, for the current rollout
 
     def behaviour(logits, obs, infos, previous):
-        near.append([float(np.min(np.linalg.norm(i["world"].human_positions - i["world"].robot_position, axis=-1),
-                                  initial=99.0)) for i in infos])
+        near.append(nearest_person(infos).tolist())
         return dagger(logits, obs, infos, previous)
 
     total, shard, t0 = 0, 0, time.time()
@@ -69,7 +81,10 @@ def collect(a: argparse.Namespace) -> None:
         near.clear()
         n = col.collect(behaviour)
         st = col.storage
+        privileged = {"human_num": st.human_num[:n].contiguous(),
+                      "human_future": st.human_future[:n].contiguous()} if a.privileged else {}
         save_file({
+            **privileged,
             "depth": st.depth[:n].to(torch.float16).contiguous(),
             "pointgoal": st.pointgoal[:n].contiguous(),
             "prev_actions": st.prev_actions[:n].contiguous(),
@@ -88,8 +103,41 @@ def collect(a: argparse.Namespace) -> None:
               f"SR {w.get('success', float('nan')):.2f} eps {col.episodes}", flush=True)
 
 
-def load_shards(dirs: list[str]) -> list[dict[str, torch.Tensor]]:
-    """Every full-length shard under ``dirs`` (a shorter last rollout is skipped)."""
+def teacher_agreement(a: argparse.Namespace) -> None:
+    """How often the default and a reweighted teacher pick the same action, by distance to the
+    nearest person, on the states the student drives into: where they agree, the default
+    teacher's stored labels can stand for the reweighted one's (``fit --far-only``)."""
+    torch.set_num_threads(1)
+    torch.manual_seed(a.seed)
+    net = load_inference(a.weights)
+    net.eval()
+    envs, default = make_sim_envs(a.episodes, NUM_ENVS, a.seed, expert="teacher")
+    other = PolicyExpert(envs, "teacher", w_ps=a.teacher_w_ps, w_prox=a.teacher_w_prox)
+    col = Collector(envs, net, ROLLOUT_STEPS, torch.device("cpu"), window=200, want_privileged=False)
+    col.restart(a.seed)
+    dagger = dagger_behaviour(default, a.beta, torch.Generator().manual_seed(a.seed), "argmax")
+    edges = np.array([0.0, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 99.0])
+    same, count = np.zeros(len(edges) - 1), np.zeros(len(edges) - 1)
+
+    def behaviour(logits, obs, infos, previous):
+        near = nearest_person(infos)
+        executed, labels = dagger(logits, obs, infos, previous)
+        bins = np.digitize(near, edges[1:-1])
+        np.add.at(same, bins, other(obs, infos, previous) == labels.numpy())
+        np.add.at(count, bins, 1)
+        return executed, labels
+
+    while count.sum() < a.steps:
+        col.collect(behaviour)
+        col.next_rollout()
+    for lo, hi, s_, n in zip(edges[:-1], edges[1:], same, count):
+        print(f"nearest person {lo:.1f}-{hi:.1f} m: {int(n)} states, agreement {s_ / max(n, 1):.3f}")
+
+
+def load_shards(dirs: list[str], far_only: float | None = None) -> list[dict[str, torch.Tensor]]:
+    """Every full-length shard under ``dirs`` (a shorter last rollout is skipped), each with a
+    per-step loss ``weight``: 1, or with ``far_only`` 1 only where the nearest person was at
+    least that far (the steps whose labels another teacher would mostly share)."""
     seqs = []
     for d in dirs:
         files = sorted(Path(d).glob("shard*.safetensors"))
@@ -97,7 +145,11 @@ def load_shards(dirs: list[str]) -> list[dict[str, torch.Tensor]]:
             sys.exit(f"{d}: no shard*.safetensors files; run 'collect' into it first")
         for f in files:
             s = load_file(str(f))
+            if far_only is not None and "human_distance" not in s:
+                sys.exit(f"{f}: no human_distance (collected before it was recorded); it cannot be used with --far-only")
             if s["depth"].shape[0] == ROLLOUT_STEPS:
+                s["weight"] = torch.ones(s["expert_actions"].shape) if far_only is None \
+                    else (s["human_distance"] >= far_only).float()
                 seqs.append(s)
     return seqs
 
@@ -115,7 +167,20 @@ def batch(shards: list[dict[str, torch.Tensor]], idx: list[tuple[int, int]]):
 
     hidden0 = torch.stack([shards[s]["hidden0"][e] for s, e in idx])
     return flat(depth), flat(cat("pointgoal")), flat(cat("prev_actions")), flat(cat("masks")), hidden0, \
-        flat(cat("expert_actions"))
+        flat(cat("expert_actions")), flat(cat("weight"))
+
+
+def aux_batch(shards: list[dict[str, torch.Tensor]], idx: list[tuple[int, int]]):
+    """(rows, human_num, human_future) of the sequences in ``idx`` collected with --privileged:
+    ``rows`` indexes them in :func:`batch`'s time-major flattening; None if there are none."""
+    with_targets = [b for b, (s, _) in enumerate(idx) if "human_future" in shards[s]]
+    if not with_targets:
+        return None
+    t = shards[idx[0][0]]["depth"].shape[0]
+    rows = torch.tensor([step * len(idx) + b for step in range(t) for b in with_targets])
+    num = torch.stack([shards[idx[b][0]]["human_num"][:, idx[b][1]] for b in with_targets], dim=1).reshape(-1)
+    future = torch.stack([shards[idx[b][0]]["human_future"][:, idx[b][1]] for b in with_targets], dim=1)
+    return rows, num, future.reshape(-1, *future.shape[2:])
 
 
 @torch.no_grad()
@@ -127,7 +192,7 @@ def holdout_accuracy(net, shards) -> dict[str, float]:
     hit = n = ahead_hit = ahead_n = 0
     for s in range(0, len(shards), 4):
         idx = [(k, e) for k in range(s, min(s + 4, len(shards))) for e in range(NUM_ENVS)]
-        depth, goal, prev, masks, h0, labels = batch(shards, idx)
+        depth, goal, prev, masks, h0, labels, _ = batch(shards, idx)
         ok = net.forward_sequence(depth, goal, prev, masks, h0).logits.argmax(-1) == labels
         hit += int(ok.sum())
         n += len(ok)
@@ -141,11 +206,14 @@ def holdout_accuracy(net, shards) -> dict[str, float]:
 def fit(a: argparse.Namespace) -> None:
     torch.set_num_threads(a.threads)
     torch.manual_seed(a.seed)
-    train, hold = load_shards(a.data), load_shards(a.holdout)
-    print(f"train {len(train)} shards ({len(train) * NUM_ENVS * ROLLOUT_STEPS} samples), "
+    train = load_shards(a.data) + (load_shards(a.far_only, a.far_distance) if a.far_only else [])
+    hold = load_shards(a.holdout)
+    weighted = sum(float(s["weight"].sum()) for s in train)
+    print(f"train {len(train)} shards ({len(train) * NUM_ENVS * ROLLOUT_STEPS} samples, {weighted:.0f} with loss), "
           f"holdout {len(hold)} shards", flush=True)
     net = load_inference(a.init)
-    params = list(net.parameters())
+    aux = AuxHeads(net.cfg.hidden_size, AuxConfig(weight=a.aux_weight)) if a.aux else None
+    params = list(net.parameters()) + (list(aux.parameters()) if aux is not None else [])
     opt = torch.optim.Adam(params, lr=a.lr, eps=1e-5)
     print("epoch 0", holdout_accuracy(net, hold), flush=True)
     all_idx = [(s, e) for s in range(len(train)) for e in range(NUM_ENVS)]
@@ -154,25 +222,37 @@ def fit(a: argparse.Namespace) -> None:
     g = torch.Generator().manual_seed(a.seed)
     t0, step = time.time(), 0
     run_loss = run_acc = 0.0
+    run_aux: dict[str, float] = {}
+    aux_steps = 0
     while step < total:
         perm = torch.randperm(len(all_idx), generator=g).tolist()
         for i in range(0, len(perm) - a.batch_seqs + 1, a.batch_seqs):
             if step >= total:
                 break
-            depth, goal, prev, masks, h0, labels = batch(train, [all_idx[j] for j in perm[i:i + a.batch_seqs]])
+            idx = [all_idx[j] for j in perm[i:i + a.batch_seqs]]
+            depth, goal, prev, masks, h0, labels, weight = batch(train, idx)
             out = net.forward_sequence(depth, goal, prev, masks, h0)
-            loss = F.cross_entropy(out.logits, labels)
+            loss = (F.cross_entropy(out.logits, labels, reduction="none") * weight).sum() / weight.sum().clamp(min=1.0)
+            targets = aux_batch(train, idx) if aux is not None else None
+            if targets is not None:
+                rows, num, future = targets
+                raw = aux.losses(out.features[rows], num, future)
+                loss = loss + (a.aux_weight * sum(raw.values()) if a.aux_plain else aux.total(raw))
+                run_aux = {k: run_aux.get(k, 0.0) + float(v.detach()) for k, v in raw.items()}
+                aux_steps += 1
             opt.zero_grad(set_to_none=False)
             loss.backward()
             nn.utils.clip_grad_norm_(params, 2.0)
             opt.step()
             run_loss += float(loss.detach())
-            run_acc += float((out.logits.argmax(-1) == labels).float().mean())
+            run_acc += float(((out.logits.argmax(-1) == labels).float() * weight).sum() / weight.sum().clamp(min=1.0))
             step += 1
             if step % 50 == 0:
                 print(f"step {step}/{total} loss {run_loss / 50:.3f} acc {run_acc / 50:.3f} "
-                      f"{step * a.batch_seqs * ROLLOUT_STEPS / (time.time() - t0):.0f} samples/s", flush=True)
+                      f"{step * a.batch_seqs * ROLLOUT_STEPS / (time.time() - t0):.0f} samples/s"
+                      + "".join(f" aux_{k} {v / aux_steps:.3f}" for k, v in run_aux.items()), flush=True)
                 run_loss = run_acc = 0.0
+                run_aux, aux_steps = {}, 0
             if step % steps_per_epoch == 0 or step == total:
                 print(f"epoch {step / steps_per_epoch:.2f}", holdout_accuracy(net, hold), flush=True)
                 save_inference(a.out, net, {"recipe": "experiments/aggregated_dagger.py fit"})
@@ -191,10 +271,29 @@ def main() -> None:
     c.add_argument("--steps", type=int, default=300_000)
     c.add_argument("--teacher-w-ps", type=float, default=None, help="the labelling teacher's personal-space weight")
     c.add_argument("--teacher-w-prox", type=float, default=None, help="the labelling teacher's proximity weight")
+    c.add_argument("--privileged", action="store_true",
+                   help="also store the people's count and future paths, the auxiliary heads' targets")
     c.set_defaults(func=collect)
+    g = sub.add_parser("agreement", help="default vs reweighted teacher labels, by distance to the nearest person")
+    g.add_argument("--weights", required=True, help="the student that drives (inference .safetensors)")
+    g.add_argument("--episodes", required=True, help="episode set name or file")
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--beta", type=float, default=0.2, help="probability of executing the default teacher's action")
+    g.add_argument("--steps", type=int, default=20_000)
+    g.add_argument("--teacher-w-ps", type=float, default=3.0)
+    g.add_argument("--teacher-w-prox", type=float, default=0.5)
+    g.set_defaults(func=teacher_agreement)
     f = sub.add_parser("fit", help="train on every shard collected so far")
     f.add_argument("--init", required=True, help="starting weights (inference .safetensors)")
     f.add_argument("--data", nargs="+", required=True, help="shard directories to train on")
+    f.add_argument("--far-only", nargs="*", default=[],
+                   help="shard directories whose labels count only where the nearest person is --far-distance or more")
+    f.add_argument("--far-distance", type=float, default=2.5, help="metres; see 'agreement'")
+    f.add_argument("--aux", action="store_true",
+                   help="train Falcon's auxiliary heads (Falcon's weighting) on the shards collected with --privileged")
+    f.add_argument("--aux-weight", type=float, default=AuxConfig.weight, help="each head's weight · sigmoid(loss)")
+    f.add_argument("--aux-plain", action="store_true",
+                   help="weight · loss instead: the position losses (several m²) saturate the sigmoid")
     f.add_argument("--holdout", nargs="*", default=[], help="shard directories to measure agreement on")
     f.add_argument("--out", required=True, help="output weights, rewritten after every epoch")
     f.add_argument("--epochs", type=float, default=3)
