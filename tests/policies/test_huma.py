@@ -321,3 +321,26 @@ def test_teacher_margin_growth_only_adds_collision_charges_and_some_near_people(
     extra = wider.scores(state, wider.seqs) - base
     assert (extra >= 0).all() and (extra > 0).any()
     assert extra.max() <= wider.config.w_coll * len(near) * wider.config.horizon  # only w_coll charges
+
+
+def test_seen_only_teacher_knows_the_people_its_camera_has_shown(room):
+    import math
+
+    from huma.config import WorldConfig
+    from huma.policies.teacher import TeacherPolicy
+    from huma.sim.world import WorldState
+
+    def state(step, yaw):  # robot mid-room; one person 2 m east, one 2 m west
+        return WorldState(room, WorldConfig(), np.array([4.0, 3.0]), yaw, np.zeros(2), np.array([7.0, 3.0]),
+                          np.array([[6.0, 3.0], [2.0, 3.0]]), np.zeros((2, 2)),
+                          [np.array([[6.0, 3.0]]), np.array([[2.0, 3.0]])], np.array([0.5, 0.6]), steps=step)
+
+    teacher = TeacherPolicy(people="seen", memory_steps=5)
+    ahead = teacher.observed(state(0, 0.0))  # facing east: the one behind is unknown
+    assert ahead.human_positions.tolist() == [[6.0, 3.0]] and ahead.human_speeds.tolist() == [0.5]
+    assert len(ahead.human_paths) == 1
+    assert teacher.observed(state(5, math.pi)).human_positions.tolist() == [[6.0, 3.0], [2.0, 3.0]]  # east one remembered
+    assert teacher.observed(state(11, math.pi)).human_positions.tolist() == [[2.0, 3.0]]  # ... and forgotten
+    assert TeacherPolicy().observed(state(0, 0.0)).human_positions.shape == (2, 2)
+    with pytest.raises(HumaError, match="people"):
+        TeacherPolicy(people="some")

@@ -35,14 +35,16 @@ past with no collision margin (but never closer than the 0.55 m contact distance
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numba import njit
 
 from huma.actions import Action, last_action_from_obs
+from huma.errors import HumaError
 from huma.policies.astar import AStarPolicy, next_path_point
 from huma.sim import geodesic
+from huma.sim.world import segment_clear
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,11 @@ class TeacherConfig:
     # of the goal every sequence's mean distance is tiny, so turning sequences fall within
     # ``keep_tolerance`` of going straight in and the keep-the-last-action rule can turn forever.
     w_arrive: float = 0.0
+    # "all": the teacher knows every person. "seen": only those the robot's camera shows now (in
+    # its field of view and range, with a clear line of sight) or showed within ``memory_steps``,
+    # a labeller limited to the people a depth-only student can have observed.
+    people: str = "all"
+    memory_steps: int = 20
 
 
 def candidate_sequences(horizon: int, allow_wait: bool) -> np.ndarray:
@@ -161,6 +168,8 @@ class TeacherPolicy(AStarPolicy):
     def __init__(self, config: TeacherConfig | None = None, **overrides):
         super().__init__()
         self.config = config or TeacherConfig(**overrides)
+        if self.config.people not in ("all", "seen"):
+            raise HumaError(f"TeacherConfig.people must be 'all' or 'seen', got {self.config.people!r}")
         self.seqs = candidate_sequences(self.config.horizon, self.config.actions == "all")
         self.reset({})
 
@@ -169,6 +178,24 @@ class TeacherPolicy(AStarPolicy):
         self._previous: Action | None = None
         self._best, self._stall, self._detour, self._detour_left = np.inf, 0, None, 0
         self._squeeze = False
+        self._last_seen: dict[int, int] = {}  # person index -> the step the camera last showed them
+
+    def observed(self, state):
+        """``state`` with only the people this teacher may know about (``TeacherConfig.people``)."""
+        if self.config.people == "all" or len(state.human_positions) == 0:
+            return state
+        cam, s = state.config.camera, state.scene
+        for i, h in enumerate(state.human_positions):
+            v = h - state.robot_position
+            bearing = (math.atan2(v[1], v[0]) - state.robot_yaw + math.pi) % (2 * math.pi) - math.pi
+            if (abs(bearing) <= math.radians(cam.hfov_deg) / 2 and np.hypot(*v) <= cam.max_depth
+                    and segment_clear(s.free, s.resolution, s.origin[0], s.origin[1], *state.robot_position, *h)):
+                self._last_seen[i] = state.steps
+        keep = sorted(i for i, t in self._last_seen.items() if state.steps - t <= self.config.memory_steps)
+        speeds = state.human_speeds[keep] if state.human_speeds is not None else None
+        paths = [state.human_paths[i] for i in keep] if len(state.human_paths) == len(state.human_positions) else []
+        return replace(state, human_positions=state.human_positions[keep], human_velocities=state.human_velocities[keep],
+                       human_paths=paths, human_speeds=speeds)
 
     def _detour_field(self, state) -> np.ndarray | None:
         """The goal field with nearby people blocked, or None when that cuts off the goal."""
@@ -274,7 +301,7 @@ class TeacherPolicy(AStarPolicy):
         executed something else), else the teacher's own last choice."""
         if info["geodesic_to_goal"] <= self.stop_distance:
             return Action.STOP
-        state = info["world"]
+        state = self.observed(info["world"])
         previous = last_action_from_obs(obs) if "last_action" in obs else self._previous
         self._previous = self.plan(state, 1, self._goal_field(state, info["geodesic_to_goal"]), previous)[0]
         return self._previous
