@@ -63,7 +63,8 @@ def collect(a: argparse.Namespace) -> None:
     out.mkdir(parents=True, exist_ok=True)
     net = load_inference(a.weights)
     net.eval()
-    weights = {"w_ps": a.teacher_w_ps, "w_prox": a.teacher_w_prox}
+    weights = {"w_ps": a.teacher_w_ps, "w_prox": a.teacher_w_prox, "people": a.teacher_people,
+               "memory_steps": a.teacher_memory_steps}
     envs, expert = make_sim_envs(a.episodes, NUM_ENVS, a.seed, expert="teacher",
                                  expert_overrides={k: v for k, v in weights.items() if v is not None})
     col = Collector(envs, net, ROLLOUT_STEPS, torch.device("cpu"), window=200, want_privileged=a.privileged)
@@ -271,6 +272,9 @@ def main() -> None:
     c.add_argument("--steps", type=int, default=300_000)
     c.add_argument("--teacher-w-ps", type=float, default=None, help="the labelling teacher's personal-space weight")
     c.add_argument("--teacher-w-prox", type=float, default=None, help="the labelling teacher's proximity weight")
+    c.add_argument("--teacher-people", choices=("all", "seen"), default=None,
+                   help="'seen': the labelling teacher knows only the people the camera has shown")
+    c.add_argument("--teacher-memory-steps", type=int, default=None, help="how long 'seen' remembers a person")
     c.add_argument("--privileged", action="store_true",
                    help="also store the people's count and future paths, the auxiliary heads' targets")
     c.set_defaults(func=collect)
