@@ -22,6 +22,7 @@ from huma.bench.runner import PolicySpec
 from huma.bench.sets import load_episode_set
 from huma.config import make_world_config
 from huma.sim.env import SocialNavEnv, run_episode
+from huma.sim.episodes import wrap_angle
 
 LAST_STEPS = 8
 HALF_FOV = math.radians(45)  # the default depth camera's 90° horizontal field of view
@@ -52,7 +53,7 @@ def replay(index: int) -> dict | None:
     seen = []
     for pos, yaw, people, _ in log[-LAST_STEPS:]:
         v = people[h] - pos
-        seen.append(abs((math.atan2(v[1], v[0]) - yaw + math.pi) % (2 * math.pi) - math.pi) < HALF_FOV)
+        seen.append(abs(wrap_angle(math.atan2(v[1], v[0]) - yaw)) < HALF_FOV)
     robot0, _, people0, _ = log[-LAST_STEPS]
     gap = people0[h] - robot0
     u = gap / max(float(np.linalg.norm(gap)), 1e-9)

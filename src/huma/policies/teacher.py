@@ -44,6 +44,7 @@ from huma.actions import Action, last_action_from_obs
 from huma.errors import HumaError
 from huma.policies.astar import AStarPolicy, next_path_point
 from huma.sim import geodesic
+from huma.sim.episodes import wrap_angle
 from huma.sim.world import segment_clear
 
 
@@ -187,7 +188,7 @@ class TeacherPolicy(AStarPolicy):
         cam, s = state.config.camera, state.scene
         for i, h in enumerate(state.human_positions):
             v = h - state.robot_position
-            bearing = (math.atan2(v[1], v[0]) - state.robot_yaw + math.pi) % (2 * math.pi) - math.pi
+            bearing = wrap_angle(math.atan2(v[1], v[0]) - state.robot_yaw)
             if (abs(bearing) <= math.radians(cam.hfov_deg) / 2 and np.hypot(*v) <= cam.max_depth
                     and segment_clear(s.free, s.resolution, s.origin[0], s.origin[1], *state.robot_position, *h)):
                 self._last_seen[i] = state.steps
