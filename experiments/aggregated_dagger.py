@@ -204,6 +204,11 @@ def holdout_accuracy(net, shards) -> dict[str, float]:
     return {"acc": hit / n, "acc_ahead": ahead_hit / max(1, ahead_n)}
 
 
+def weighted_mean(x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    """Mean of ``x`` over the steps whose loss counts (``load_shards``' weights)."""
+    return (x * weight).sum() / weight.sum().clamp(min=1.0)
+
+
 def fit(a: argparse.Namespace) -> None:
     torch.set_num_threads(a.threads)
     torch.manual_seed(a.seed)
@@ -233,7 +238,7 @@ def fit(a: argparse.Namespace) -> None:
             idx = [all_idx[j] for j in perm[i:i + a.batch_seqs]]
             depth, goal, prev, masks, h0, labels, weight = batch(train, idx)
             out = net.forward_sequence(depth, goal, prev, masks, h0)
-            loss = (F.cross_entropy(out.logits, labels, reduction="none") * weight).sum() / weight.sum().clamp(min=1.0)
+            loss = weighted_mean(F.cross_entropy(out.logits, labels, reduction="none"), weight)
             targets = aux_batch(train, idx) if aux is not None else None
             if targets is not None:
                 rows, num, future = targets
@@ -246,7 +251,7 @@ def fit(a: argparse.Namespace) -> None:
             nn.utils.clip_grad_norm_(params, 2.0)
             opt.step()
             run_loss += float(loss.detach())
-            run_acc += float(((out.logits.argmax(-1) == labels).float() * weight).sum() / weight.sum().clamp(min=1.0))
+            run_acc += float(weighted_mean((out.logits.argmax(-1) == labels).float(), weight))
             step += 1
             if step % 50 == 0:
                 print(f"step {step}/{total} loss {run_loss / 50:.3f} acc {run_acc / 50:.3f} "
