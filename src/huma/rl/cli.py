@@ -1,4 +1,4 @@
-"""``huma train rl``, ``huma train bc`` and ``huma rl {params,export}``.
+"""``huma train rl``, ``huma train bc`` and ``huma rl {params,export,plot,soup}``.
 
 The same command runs on one process or under ``torchrun`` (DD-PPO)::
 
@@ -89,7 +89,7 @@ def register_train(train_subparsers) -> None:
 
 
 def register(subparsers) -> None:
-    """Add ``huma rl params``, ``huma rl export`` and ``huma rl plot``."""
+    """Add ``huma rl params``, ``huma rl export``, ``huma rl plot`` and ``huma rl soup``."""
     rl = subparsers.add_parser("rl", help="RL policy utilities")
     sub = rl.add_subparsers(dest="rl_command", required=True)
     params = sub.add_parser("params", help="print parameter counts of the network presets")
@@ -102,6 +102,12 @@ def register(subparsers) -> None:
     plot.add_argument("run_dir", type=Path)
     plot.add_argument("output", type=Path)
     plot.set_defaults(func=run_plot)
+    soup = sub.add_parser("soup", help="average the weights of checkpoints fine-tuned from one another (WiSE-FT)")
+    soup.add_argument("checkpoints", type=Path, nargs="+", help="two or more inference checkpoints of one lineage")
+    soup.add_argument("--coefficients", type=float, nargs="+", default=None,
+                      help="one weight per checkpoint, scaled to sum to 1 (default: uniform)")
+    soup.add_argument("--out", type=Path, required=True, help="the averaged inference checkpoint to write")
+    soup.set_defaults(func=run_soup)
 
 
 # --------------------------------------------------------------------------------------------
@@ -136,6 +142,16 @@ def run_plot(args: argparse.Namespace) -> int:
     from huma.rl.curves import plot_run
 
     print(f"wrote {plot_run(args.run_dir, args.output)}")
+    return 0
+
+
+def run_soup(args: argparse.Namespace) -> int:
+    from huma.rl.soup import normalised_coefficients, soup_file
+
+    weights = normalised_coefficients(args.coefficients, len(args.checkpoints))
+    out = soup_file(args.checkpoints, args.out, weights)
+    mix = ", ".join(f"{c:.3f} × {p}" for p, c in zip(args.checkpoints, weights))
+    print(f"wrote {out} ({out.stat().st_size / 1e6:.2f} MB): {mix}")
     return 0
 
 
