@@ -16,8 +16,8 @@ where the simulator labels ~350 samples/s per core, so labels are no longer the 
 Results and the exact commands: docs/rl.md, "DAgger with dataset aggregation".
 
     python experiments/aggregated_dagger.py collect --weights W --episodes E --out DIR --seed S [--privileged]
-    python experiments/aggregated_dagger.py fit --init W --data DIR... --holdout DIR --out W2 \
-        [--far-only DIR...] [--aux [--aux-plain]]
+    python experiments/aggregated_dagger.py fit --init W [--data DIR...] [--far-only DIR...] \
+        [--near-own DIR...] --holdout DIR --out W2 [--aux [--aux-plain]]
     python experiments/aggregated_dagger.py agreement --weights W --episodes E --teacher-w-ps 3
 
 ``agreement`` measures where a reweighted teacher's labels differ from the default one's, which
@@ -135,10 +135,14 @@ def teacher_agreement(a: argparse.Namespace) -> None:
         print(f"nearest person {lo:.1f}-{hi:.1f} m: {int(n)} states, agreement {s_ / max(n, 1):.3f}")
 
 
-def load_shards(dirs: list[str], far_only: float | None = None) -> list[dict[str, torch.Tensor]]:
+def load_shards(dirs: list[str], far_only: float | None = None, near_own: float | None = None
+                ) -> list[dict[str, torch.Tensor]]:
     """Every full-length shard under ``dirs`` (a shorter last rollout is skipped), each with a
     per-step loss ``weight``: 1, or with ``far_only`` 1 only where the nearest person was at
-    least that far (the steps whose labels another teacher would mostly share)."""
+    least that far (the steps whose labels another teacher would mostly share). With
+    ``near_own`` every step counts, but where the nearest person was closer than that the label
+    is the executed action (the collecting student's own, or the teacher's with probability β):
+    the fit then fixes navigation while anchoring how the student already behaves near people."""
     seqs = []
     for d in dirs:
         files = sorted(Path(d).glob("shard*.safetensors"))
@@ -146,8 +150,11 @@ def load_shards(dirs: list[str], far_only: float | None = None) -> list[dict[str
             sys.exit(f"{d}: no shard*.safetensors files; run 'collect' into it first")
         for f in files:
             s = load_file(str(f))
-            if far_only is not None and "human_distance" not in s:
-                sys.exit(f"{f}: no human_distance (collected before it was recorded); it cannot be used with --far-only")
+            if (far_only is not None or near_own is not None) and "human_distance" not in s:
+                sys.exit(f"{f}: no human_distance (collected before it was recorded); "
+                         "it cannot be used with --far-only or --near-own")
+            if near_own is not None:
+                s["expert_actions"] = torch.where(s["human_distance"] >= near_own, s["expert_actions"], s["actions"])
             if s["depth"].shape[0] == ROLLOUT_STEPS:
                 s["weight"] = torch.ones(s["expert_actions"].shape) if far_only is None \
                     else (s["human_distance"] >= far_only).float()
@@ -212,7 +219,10 @@ def weighted_mean(x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
 def fit(a: argparse.Namespace) -> None:
     torch.set_num_threads(a.threads)
     torch.manual_seed(a.seed)
-    train = load_shards(a.data) + (load_shards(a.far_only, a.far_distance) if a.far_only else [])
+    if not (a.data or a.far_only or a.near_own):
+        sys.exit("fit: no shards to train on; give --data, --far-only and/or --near-own DIR...")
+    train = load_shards(a.data) + (load_shards(a.far_only, a.far_distance) if a.far_only else []) \
+        + (load_shards(a.near_own, near_own=a.far_distance) if a.near_own else [])
     hold = load_shards(a.holdout)
     weighted = sum(float(s["weight"].sum()) for s in train)
     print(f"train {len(train)} shards ({len(train) * NUM_ENVS * ROLLOUT_STEPS} samples, {weighted:.0f} with loss), "
@@ -294,9 +304,12 @@ def main() -> None:
     g.set_defaults(func=teacher_agreement)
     f = sub.add_parser("fit", help="train on every shard collected so far")
     f.add_argument("--init", required=True, help="starting weights (inference .safetensors)")
-    f.add_argument("--data", nargs="+", required=True, help="shard directories to train on")
+    f.add_argument("--data", nargs="*", default=[], help="shard directories to train on (every step's label counts)")
     f.add_argument("--far-only", nargs="*", default=[],
                    help="shard directories whose labels count only where the nearest person is --far-distance or more")
+    f.add_argument("--near-own", nargs="*", default=[],
+                   help="shard directories labelled by the teacher beyond --far-distance and by the executed "
+                        "action nearer (keeps the collecting student's behaviour near people)")
     f.add_argument("--far-distance", type=float, default=2.5, help="metres; see 'agreement'")
     f.add_argument("--aux", action="store_true",
                    help="train Falcon's auxiliary heads (Falcon's weighting) on the shards collected with --privileged")
