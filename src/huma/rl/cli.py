@@ -146,10 +146,9 @@ def run_plot(args: argparse.Namespace) -> int:
 
 
 def run_soup(args: argparse.Namespace) -> int:
-    from huma.rl.soup import normalised_coefficients, soup_file
+    from huma.rl.soup import soup_file
 
-    weights = normalised_coefficients(args.coefficients, len(args.checkpoints))
-    out = soup_file(args.checkpoints, args.out, weights)
+    out, weights = soup_file(args.checkpoints, args.out, args.coefficients)
     mix = ", ".join(f"{c:.3f} × {p}" for p, c in zip(args.checkpoints, weights))
     print(f"wrote {out} ({out.stat().st_size / 1e6:.2f} MB): {mix}")
     return 0

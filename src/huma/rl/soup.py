@@ -60,9 +60,11 @@ def average_networks(paths: Sequence[str | Path], coefficients: Sequence[float] 
 
 
 @torch.no_grad()
-def soup_file(paths: Sequence[str | Path], output: str | Path, coefficients: Sequence[float] | None = None) -> Path:
-    """Write the averaged network as an inference checkpoint whose metadata records the recipe."""
+def soup_file(paths: Sequence[str | Path], output: str | Path,
+              coefficients: Sequence[float] | None = None) -> tuple[Path, list[float]]:
+    """Write the averaged network as an inference checkpoint whose metadata records the recipe;
+    returns its path and the coefficients used (scaled to sum to 1)."""
     weights = normalised_coefficients(coefficients, len(paths))
     net = average_networks(paths, weights)
     recipe = {"soup": [{"checkpoint": str(p), "coefficient": c} for p, c in zip(paths, weights)]}
-    return save_inference(output, net, extra=recipe)
+    return save_inference(output, net, extra=recipe), weights
