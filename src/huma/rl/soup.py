@@ -48,12 +48,9 @@ def average_networks(paths: Sequence[str | Path], coefficients: Sequence[float] 
     weights = normalised_coefficients(coefficients, len(paths))
     first = load_inference(paths[0])
     nets = [first] + [load_inference(p, expected=first.cfg) for p in paths[1:]]
-    merged = {}
-    for key, value in first.state_dict().items():
-        if value.is_floating_point():
-            merged[key] = sum(c * net.state_dict()[key].double() for c, net in zip(weights, nets)).to(value.dtype)
-        else:  # integer buffers (none today) are taken from the first network
-            merged[key] = value
+    states = [net.state_dict() for net in nets]
+    merged = {key: sum(c * state[key].double() for c, state in zip(weights, states)).to(value.dtype)
+              for key, value in states[0].items()}
     out = PointNavNet(first.cfg)
     out.load_state_dict(merged, strict=True)
     return out.eval()
