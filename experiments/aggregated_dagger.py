@@ -17,17 +17,22 @@ Results and the exact commands: docs/rl.md, "DAgger with dataset aggregation".
 
     python experiments/aggregated_dagger.py collect --weights W --episodes E --out DIR --seed S [--privileged]
     python experiments/aggregated_dagger.py fit --init W [--data DIR...] [--far-only DIR...] \
-        [--near-own DIR...] --holdout DIR --out W2 [--aux [--aux-plain]]
+        [--near-own DIR...] [--own-good DIR...] --holdout DIR --out W2 [--aux [--aux-plain]] [--occupancy] \
+        [--stop-below M --near-goal M --anchor K]
     python experiments/aggregated_dagger.py agreement --weights W --episodes E --teacher-w-ps 3
 
 ``agreement`` measures where a reweighted teacher's labels differ from the default one's, which
 ``fit --far-only`` uses to keep only the default labels the two teachers share; ``--privileged``
-and ``--aux`` add Falcon's auxiliary heads (count, positions, future paths) to the fit.
+and ``--aux`` add Falcon's auxiliary heads (count, positions, future paths) to the fit, and
+``--occupancy`` an order-free one (who is in which sector around the robot). ``--own-good``
+imitates the student's own successful, spacious episodes; ``--stop-below`` with ``--near-goal``
+and ``--anchor`` retrains only where the student stops, keeping the rest of the policy.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import sys
 import time
@@ -39,6 +44,7 @@ import torch.nn.functional as F
 from safetensors.torch import load_file, save_file
 from torch import nn
 
+from huma.config import make_world_config
 from huma.policies.rl import AuxConfig, AuxHeads
 from huma.rl.bc import dagger_behaviour
 from huma.rl.checkpoint import load_inference, save_inference
@@ -135,31 +141,83 @@ def teacher_agreement(a: argparse.Namespace) -> None:
         print(f"nearest person {lo:.1f}-{hi:.1f} m: {int(n)} states, agreement {s_ / max(n, 1):.3f}")
 
 
-def load_shards(dirs: list[str], far_only: float | None = None, near_own: float | None = None
-                ) -> list[dict[str, torch.Tensor]]:
+def good_episode_steps(shards: list[dict[str, torch.Tensor]], success_distance: float,
+                       min_psc: float) -> list[torch.Tensor]:
+    """Per shard, 1 at the steps of episodes that reached the goal while keeping personal space.
+
+    The shards of one ``collect`` run are consecutive rollouts of the same 16 envs, so they are
+    joined along time and cut into episodes at ``masks == 0``. An episode is a success if its
+    last action is STOP with the point-goal closer than ``success_distance`` (Euclidean, so at
+    most the geodesic one), and its PSC is the share of its steps after the first with the
+    nearest person at 1 m or more (Euclidean, so a lower bound of Falcon's geodesic PSC). The
+    last, unfinished episode of each env counts as not good."""
+    masks = torch.cat([s["masks"] for s in shards])
+    actions = torch.cat([s["actions"] for s in shards])
+    goal = torch.cat([s["pointgoal"][..., 0] for s in shards])
+    near = torch.cat([s["human_distance"] for s in shards])
+    good = torch.zeros_like(masks)
+    for e in range(masks.shape[1]):
+        starts = [0] + torch.nonzero(masks[1:, e] == 0).flatten().add(1).tolist()
+        for a, b in itertools.pairwise(starts):
+            steps = near[a + 1:b, e]
+            psc = float((steps >= 1.0).float().mean()) if len(steps) else 1.0
+            if actions[b - 1, e] == 0 and goal[b - 1, e] < success_distance and psc >= min_psc:
+                good[a:b, e] = 1.0
+    return list(good.split(ROLLOUT_STEPS))
+
+
+def load_shards(dirs: list[str], far_only: float | None = None, near_own: float | None = None,
+                own_good: float | None = None) -> list[dict[str, torch.Tensor]]:
     """Every full-length shard under ``dirs`` (a shorter last rollout is skipped), each with a
     per-step loss ``weight``: 1, or with ``far_only`` 1 only where the nearest person was at
     least that far (the steps whose labels another teacher would mostly share). With
     ``near_own`` every step counts, but where the nearest person was closer than that the label
     is the executed action (the collecting student's own, or the teacher's with probability β):
-    the fit then fixes navigation while anchoring how the student already behaves near people."""
+    the fit then fixes navigation while anchoring how the student already behaves near people.
+    With ``own_good`` (a minimum PSC) the label is the executed action and only the steps of the
+    successful episodes with at least that PSC count (:func:`good_episode_steps`): the student
+    imitates what worked on its own states, a filtered self-imitation step."""
     seqs = []
     for d in dirs:
         files = sorted(Path(d).glob("shard*.safetensors"))
         if not files:
             sys.exit(f"{d}: no shard*.safetensors files; run 'collect' into it first")
+        loaded = []
         for f in files:
             s = load_file(str(f))
-            if (far_only is not None or near_own is not None) and "human_distance" not in s:
+            if (far_only is not None or near_own is not None or own_good is not None) and "human_distance" not in s:
                 sys.exit(f"{f}: no human_distance (collected before it was recorded); "
-                         "it cannot be used with --far-only or --near-own")
+                         "it cannot be used with --far-only, --near-own or --own-good")
             if near_own is not None:
                 s["expert_actions"] = torch.where(s["human_distance"] >= near_own, s["expert_actions"], s["actions"])
             if s["depth"].shape[0] == ROLLOUT_STEPS:
                 s["weight"] = torch.ones(s["expert_actions"].shape) if far_only is None \
                     else (s["human_distance"] >= far_only).float()
-                seqs.append(s)
+                loaded.append(s)
+        if own_good is not None and loaded:
+            success_distance = make_world_config().success_distance
+            for s, good in zip(loaded, good_episode_steps(loaded, success_distance, own_good)):
+                s["expert_actions"], s["weight"] = s["actions"], good
+        seqs += loaded
     return seqs
+
+
+def stop_with_margin(shard: dict[str, torch.Tensor], stop_below: float) -> torch.Tensor:
+    """The labels with every STOP at a point-goal of ``stop_below`` metres or more replaced by a
+    move towards the goal: FORWARD if it is within 30° of the heading, else a turn towards it.
+
+    The teacher stops as soon as the geodesic distance is at most 0.2 m, and Falcon counts a
+    success only below 0.2 m, so a tenth of its STOP labels sit within 2 cm of the edge (r of
+    0.18–0.20 m). A student that reads r from its sensor with any slack then stops just outside:
+    all 13 wrong STOPs of the α = 0.6 average on val ended 0.20–0.30 m from the goal. One more
+    step from there lands within ~0.15 m (a FORWARD is 0.25 m), so the relabelled student keeps
+    a margin inside the success radius."""
+    labels = shard["expert_actions"].clone()
+    r, theta = shard["pointgoal"][..., 0], shard["pointgoal"][..., 1]
+    late = (labels == 0) & (r >= stop_below)
+    move = torch.where(theta.abs() < math.radians(30), 1, torch.where(theta > 0, 2, 3))
+    labels[late] = move[late]
+    return labels
 
 
 def batch(shards: list[dict[str, torch.Tensor]], idx: list[tuple[int, int]]):
@@ -191,6 +249,26 @@ def aux_batch(shards: list[dict[str, torch.Tensor]], idx: list[tuple[int, int]])
     return rows, num, future.reshape(-1, *future.shape[2:])
 
 
+OCCUPANCY_SECTORS = 8
+OCCUPANCY_RINGS = (1.0, 2.0, 3.5)  # metres: the ring edges around the robot
+
+
+def occupancy_target(human_future: torch.Tensor) -> torch.Tensor:
+    """Which of 8 sectors × 3 rings around the robot (all 360°, not only the camera's 90°) hold
+    a person now, from the robot-frame path sensor (N, 6, 5, 2): a target that does not depend
+    on the order the simulator lists people in, unlike the position head's, and that asks the
+    LSTM to remember people who have left the view (those who walk into the robot's side)."""
+    pos = human_future[:, :, 0, :]
+    valid = pos[..., 0] > -50.0  # the sensor pads missing people with -100
+    sector = ((torch.atan2(pos[..., 1], pos[..., 0]) + math.pi) / (2 * math.pi / OCCUPANCY_SECTORS)).long()
+    ring = torch.bucketize(pos.norm(dim=-1), torch.tensor(OCCUPANCY_RINGS))
+    keep = valid & (ring < len(OCCUPANCY_RINGS))
+    cells = torch.zeros(pos.shape[0], len(OCCUPANCY_RINGS) * OCCUPANCY_SECTORS)
+    rows = torch.arange(pos.shape[0]).unsqueeze(-1).expand_as(ring)
+    cells[rows[keep], (ring * OCCUPANCY_SECTORS + sector.clamp(max=OCCUPANCY_SECTORS - 1))[keep]] = 1.0
+    return cells
+
+
 @torch.no_grad()
 def holdout_accuracy(net, shards) -> dict[str, float]:
     """Argmax agreement with the labels, overall and with the goal within 30° of the heading."""
@@ -219,20 +297,32 @@ def weighted_mean(x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
 def fit(a: argparse.Namespace) -> None:
     torch.set_num_threads(a.threads)
     torch.manual_seed(a.seed)
-    if not (a.data or a.far_only or a.near_own):
-        sys.exit("fit: no shards to train on; give --data, --far-only and/or --near-own DIR...")
+    if not (a.data or a.far_only or a.near_own or a.own_good):
+        sys.exit("fit: no shards to train on; give --data, --far-only, --near-own and/or --own-good DIR...")
     train = load_shards(a.data) + (load_shards(a.far_only, a.far_distance) if a.far_only else []) \
-        + (load_shards(a.near_own, near_own=a.far_distance) if a.near_own else [])
+        + (load_shards(a.near_own, near_own=a.far_distance) if a.near_own else []) \
+        + (load_shards(a.own_good, own_good=a.min_psc) if a.own_good else [])
+    if a.stop_below is not None:
+        for s in train:
+            s["expert_actions"] = stop_with_margin(s, a.stop_below)
+    if a.near_goal is not None:
+        for s in train:
+            s["weight"] = s["weight"] * (s["pointgoal"][..., 0] < a.near_goal).float()
     hold = load_shards(a.holdout)
     weighted = sum(float(s["weight"].sum()) for s in train)
     print(f"train {len(train)} shards ({len(train) * NUM_ENVS * ROLLOUT_STEPS} samples, {weighted:.0f} with loss), "
           f"holdout {len(hold)} shards", flush=True)
     net = load_inference(a.init)
+    anchor = load_inference(a.init).eval() if a.anchor else None
     aux = AuxHeads(net.cfg.hidden_size, AuxConfig(weight=a.aux_weight)) if a.aux else None
-    params = list(net.parameters()) + (list(aux.parameters()) if aux is not None else [])
+    occupancy = nn.Sequential(nn.Linear(net.cfg.hidden_size, 128), nn.ReLU(),
+                              nn.Linear(128, len(OCCUPANCY_RINGS) * OCCUPANCY_SECTORS)) if a.occupancy else None
+    params = list(net.parameters()) + [p for m in (aux, occupancy) if m is not None for p in m.parameters()]
     opt = torch.optim.Adam(params, lr=a.lr, eps=1e-5)
     print("epoch 0", holdout_accuracy(net, hold), flush=True)
     all_idx = [(s, e) for s in range(len(train)) for e in range(NUM_ENVS)]
+    if a.own_good or a.near_goal is not None:  # most sequences carry no loss; only then, so earlier fits reproduce
+        all_idx = [(s, e) for s, e in all_idx if float(train[s]["weight"][:, e].sum()) > 0]
     steps_per_epoch = len(all_idx) // a.batch_seqs
     total = int(a.epochs * steps_per_epoch)
     g = torch.Generator().manual_seed(a.seed)
@@ -249,11 +339,19 @@ def fit(a: argparse.Namespace) -> None:
             depth, goal, prev, masks, h0, labels, weight = batch(train, idx)
             out = net.forward_sequence(depth, goal, prev, masks, h0)
             loss = weighted_mean(F.cross_entropy(out.logits, labels, reduction="none"), weight)
-            targets = aux_batch(train, idx) if aux is not None else None
+            if anchor is not None:  # elsewhere, stay the policy we started from: KL(π_init ‖ π)
+                with torch.no_grad():
+                    init_logp = F.log_softmax(anchor.forward_sequence(depth, goal, prev, masks, h0).logits, -1)
+                kl = (init_logp.exp() * (init_logp - F.log_softmax(out.logits, -1))).sum(-1)
+                loss = loss + a.anchor * weighted_mean(kl, 1.0 - weight)
+            targets = aux_batch(train, idx) if aux is not None or occupancy is not None else None
             if targets is not None:
                 rows, num, future = targets
-                raw = aux.losses(out.features[rows], num, future)
-                loss = loss + (a.aux_weight * sum(raw.values()) if a.aux_plain else aux.total(raw))
+                raw = aux.losses(out.features[rows], num, future) if aux is not None else {}
+                if occupancy is not None:
+                    raw["occupancy"] = F.binary_cross_entropy_with_logits(occupancy(out.features[rows]),
+                                                                          occupancy_target(future))
+                loss = loss + (a.aux_weight * sum(raw.values()) if a.aux_plain or aux is None else aux.total(raw))
                 run_aux = {k: run_aux.get(k, 0.0) + float(v.detach()) for k, v in raw.items()}
                 aux_steps += 1
             opt.zero_grad(set_to_none=False)
@@ -310,12 +408,27 @@ def main() -> None:
     f.add_argument("--near-own", nargs="*", default=[],
                    help="shard directories labelled by the teacher beyond --far-distance and by the executed "
                         "action nearer (keeps the collecting student's behaviour near people)")
+    f.add_argument("--own-good", nargs="*", default=[],
+                   help="shard directories whose successful episodes with PSC >= --min-psc are imitated "
+                        "(executed actions); every other step is left out")
+    f.add_argument("--min-psc", type=float, default=0.95, help="fraction of steps with everyone 1 m away or more")
     f.add_argument("--far-distance", type=float, default=2.5, help="metres; see 'agreement'")
+    f.add_argument("--stop-below", type=float, default=None,
+                   help="metres: relabel the teacher's STOPs at this point-goal distance or more as a move "
+                        "towards the goal (a margin inside Falcon's 0.2 m success radius)")
+    f.add_argument("--near-goal", type=float, default=None,
+                   help="metres: count the loss only where the point-goal is closer than this")
+    f.add_argument("--anchor", type=float, default=None,
+                   help="weight of KL(π_init ‖ π) on the steps whose label does not count: a targeted fix "
+                        "that leaves the rest of the policy where it was")
     f.add_argument("--aux", action="store_true",
                    help="train Falcon's auxiliary heads (Falcon's weighting) on the shards collected with --privileged")
     f.add_argument("--aux-weight", type=float, default=AuxConfig.weight, help="each head's weight · sigmoid(loss)")
     f.add_argument("--aux-plain", action="store_true",
                    help="weight · loss instead: the position losses (several m²) saturate the sigmoid")
+    f.add_argument("--occupancy", action="store_true",
+                   help="also predict which sectors and rings around the robot hold a person (BCE, "
+                        "weighted by --aux-weight), on the shards collected with --privileged")
     f.add_argument("--holdout", nargs="*", default=[], help="shard directories to measure agreement on")
     f.add_argument("--out", required=True, help="output weights, rewritten after every epoch")
     f.add_argument("--epochs", type=float, default=3)
