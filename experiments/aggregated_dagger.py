@@ -308,6 +308,11 @@ def fit(a: argparse.Namespace) -> None:
     if a.near_goal is not None:
         for s in train:
             s["weight"] = s["weight"] * (s["pointgoal"][..., 0] < a.near_goal).float()
+    if a.near_people is not None:
+        for s in train:
+            if "human_distance" not in s:
+                sys.exit("--near-people needs shards collected with human_distance recorded")
+            s["weight"] = s["weight"] * (s["human_distance"] < a.near_people).float()
     hold = load_shards(a.holdout)
     weighted = sum(float(s["weight"].sum()) for s in train)
     print(f"train {len(train)} shards ({len(train) * NUM_ENVS * ROLLOUT_STEPS} samples, {weighted:.0f} with loss), "
@@ -318,10 +323,17 @@ def fit(a: argparse.Namespace) -> None:
     occupancy = nn.Sequential(nn.Linear(net.cfg.hidden_size, 128), nn.ReLU(),
                               nn.Linear(128, len(OCCUPANCY_RINGS) * OCCUPANCY_SECTORS)) if a.occupancy else None
     params = list(net.parameters()) + [p for m in (aux, occupancy) if m is not None for p in m.parameters()]
+    if a.stop_logit_only:  # the rest of the network, and so every trajectory up to a STOP decision, stays as it is
+        for q in params:
+            q.requires_grad_(False)
+        params = [net.actor.weight, net.actor.bias]
+        for q in params:
+            q.requires_grad_(True)
+            q.register_hook(lambda grad: torch.cat([grad[:1], torch.zeros_like(grad[1:])]))
     opt = torch.optim.Adam(params, lr=a.lr, eps=1e-5)
     print("epoch 0", holdout_accuracy(net, hold), flush=True)
     all_idx = [(s, e) for s in range(len(train)) for e in range(NUM_ENVS)]
-    if a.own_good or a.near_goal is not None:  # most sequences carry no loss; only then, so earlier fits reproduce
+    if a.own_good or a.near_goal is not None or a.near_people is not None:  # most sequences carry no loss; only then, so earlier fits reproduce
         all_idx = [(s, e) for s, e in all_idx if float(train[s]["weight"][:, e].sum()) > 0]
     steps_per_epoch = len(all_idx) // a.batch_seqs
     total = int(a.epochs * steps_per_epoch)
@@ -418,9 +430,13 @@ def main() -> None:
                         "towards the goal (a margin inside Falcon's 0.2 m success radius)")
     f.add_argument("--near-goal", type=float, default=None,
                    help="metres: count the loss only where the point-goal is closer than this")
+    f.add_argument("--near-people", type=float, default=None,
+                   help="metres: count the loss only where the nearest person is closer than this")
     f.add_argument("--anchor", type=float, default=None,
                    help="weight of KL(π_init ‖ π) on the steps whose label does not count: a targeted fix "
                         "that leaves the rest of the policy where it was")
+    f.add_argument("--stop-logit-only", action="store_true",
+                   help="train only the actor's STOP row (weights and bias): a surgical change to when the policy stops")
     f.add_argument("--aux", action="store_true",
                    help="train Falcon's auxiliary heads (Falcon's weighting) on the shards collected with --privileged")
     f.add_argument("--aux-weight", type=float, default=AuxConfig.weight, help="each head's weight · sigmoid(loss)")
