@@ -26,7 +26,8 @@ Results and the exact commands: docs/rl.md, "DAgger with dataset aggregation".
 and ``--aux`` add Falcon's auxiliary heads (count, positions, future paths) to the fit, and
 ``--occupancy`` an order-free one (who is in which sector around the robot). ``--own-good``
 imitates the student's own successful, spacious episodes; ``--stop-below`` with ``--near-goal``
-and ``--anchor`` retrains only where the student stops, keeping the rest of the policy.
+and ``--anchor`` retrains only where the student stops, keeping the rest of the policy
+(``--train-only stop-logit``: exactly).
 """
 
 from __future__ import annotations
@@ -323,13 +324,14 @@ def fit(a: argparse.Namespace) -> None:
     occupancy = nn.Sequential(nn.Linear(net.cfg.hidden_size, 128), nn.ReLU(),
                               nn.Linear(128, len(OCCUPANCY_RINGS) * OCCUPANCY_SECTORS)) if a.occupancy else None
     params = list(net.parameters()) + [p for m in (aux, occupancy) if m is not None for p in m.parameters()]
-    if a.stop_logit_only:  # the rest of the network, and so every trajectory up to a STOP decision, stays as it is
+    if a.train_only != "all":  # the LSTM trunk, and so its features along every stored sequence, stays as it is
         for q in params:
             q.requires_grad_(False)
         params = [net.actor.weight, net.actor.bias]
         for q in params:
             q.requires_grad_(True)
-            q.register_hook(lambda grad: torch.cat([grad[:1], torch.zeros_like(grad[1:])]))
+            if a.train_only == "stop-logit":  # every trajectory is unchanged up to a STOP decision that changes
+                q.register_hook(lambda grad: torch.cat([grad[:1], torch.zeros_like(grad[1:])]))
     opt = torch.optim.Adam(params, lr=a.lr, eps=1e-5)
     print("epoch 0", holdout_accuracy(net, hold), flush=True)
     all_idx = [(s, e) for s in range(len(train)) for e in range(NUM_ENVS)]
@@ -435,8 +437,9 @@ def main() -> None:
     f.add_argument("--anchor", type=float, default=None,
                    help="weight of KL(π_init ‖ π) on the steps whose label does not count: a targeted fix "
                         "that leaves the rest of the policy where it was")
-    f.add_argument("--stop-logit-only", action="store_true",
-                   help="train only the actor's STOP row (weights and bias): a surgical change to when the policy stops")
+    f.add_argument("--train-only", choices=("all", "actor", "stop-logit"), default="all",
+                   help="'actor': only the actor head; 'stop-logit': only its STOP row (weights and bias), "
+                        "a surgical change to when the policy stops")
     f.add_argument("--aux", action="store_true",
                    help="train Falcon's auxiliary heads (Falcon's weighting) on the shards collected with --privileged")
     f.add_argument("--aux-weight", type=float, default=AuxConfig.weight, help="each head's weight · sigmoid(loss)")
