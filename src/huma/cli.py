@@ -135,6 +135,25 @@ def cmd_eval(args) -> int:
     return 0
 
 
+def cmd_compare(args) -> int:
+    from huma.bench.compare import pair_rows, paired_differences, read_run
+    from huma.bench.tables import markdown_table
+
+    rows_a, rows_b = read_run(args.run_a), read_run(args.run_b)
+    pa, pb = pair_rows(rows_a, rows_b)
+    if len(pa) < max(len(rows_a), len(rows_b)):
+        print(f"compared on the {len(pa)} episodes both ran (A has {len(rows_a)}, B has {len(rows_b)})")
+    table = paired_differences(pa, pb, samples=args.samples, level=args.level, seed=args.seed)
+    name = lambda rows, path: rows[0].get("method") or str(path)
+    print(f"A = {name(pa, args.run_a)} ({args.run_a}), B = {name(pb, args.run_b)} ({args.run_b}), {len(pa)} episodes")
+    interval = f"{100 * args.level:g} % interval"
+    for row in table:
+        row[interval] = f"[{row['low']:+.2f}, {row['high']:+.2f}]"
+        row["P(A − B > 0)"] = row["share_above"]
+    print(markdown_table(table, ["metric", "A", "B", "A − B", interval, "P(A − B > 0)"]))
+    return 0
+
+
 def preflight(episodes, source: str) -> None:
     """Check every episode against its scene before any episode runs (one clear line if not)."""
     from huma.sim.generate import check_episode
@@ -239,6 +258,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--limit", type=int, default=None, help="only the first N episodes")
     add_world_arguments(p)
     p.set_defaults(func=cmd_eval)
+
+    p = sub.add_parser("compare", help="paired bootstrap intervals for the metric differences of two eval runs")
+    p.add_argument("run_a", help="a 'huma eval --out' folder (or its episodes.jsonl)")
+    p.add_argument("run_b", help="another run on the same episodes")
+    p.add_argument("--samples", type=int, default=10000, help="bootstrap resamples")
+    p.add_argument("--level", type=float, default=0.95, help="interval coverage")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_compare)
 
     ep = sub.add_parser("episodes", help="make episode files").add_subparsers(dest="episodes_command", required=True)
     p = ep.add_parser("generate", help="generate episodes from ROS maps, procedural layouts or pedestrian tracks")

@@ -1,0 +1,85 @@
+"""``huma compare``: paired bootstrap intervals of metric differences between two eval runs."""
+
+import json
+
+import numpy as np
+import pytest
+
+from huma.bench.compare import pair_rows, paired_differences, read_run
+from huma.cli import main
+from huma.errors import HumaError
+
+
+def rows(success, psc, prefix="e"):
+    return [{"scene_id": "s", "episode_id": f"{prefix}{i}", "success": s, "spl": 0.8 * s, "psc": p,
+             "human_collision": 1 - s, "method": "m"} for i, (s, p) in enumerate(zip(success, psc))]
+
+
+def by_metric(table):
+    return {r["metric"]: r for r in table}
+
+
+def test_identical_runs_differ_by_exactly_zero():
+    a = rows([1, 0, 1, 1], [0.9, 0.7, 1.0, 0.95])
+    for r in paired_differences(a, a, samples=200):
+        assert r["A − B"] == r["low"] == r["high"] == 0.0
+
+
+def test_a_constant_shift_has_a_degenerate_interval_at_the_shift():
+    rng = np.random.default_rng(0)
+    psc = rng.uniform(0.6, 1.0, 50)
+    t = by_metric(paired_differences(rows([1] * 50, psc), rows([1] * 50, psc - 0.02), samples=500))
+    assert t["PSC"]["A − B"] == pytest.approx(2.0)
+    assert t["PSC"]["low"] == pytest.approx(2.0) and t["PSC"]["high"] == pytest.approx(2.0)
+
+
+def test_pairing_cancels_episode_difficulty():
+    """The same small gain on episodes of very different difficulty is detected when paired."""
+    rng = np.random.default_rng(1)
+    hard = rng.uniform(0.5, 1.0, 300)
+    gain = rng.normal(0.01, 0.01, 300)
+    t = by_metric(paired_differences(rows([1] * 300, np.minimum(hard + gain, 1.0)), rows([1] * 300, hard)))
+    assert 0 < t["PSC"]["low"] < t["PSC"]["A − B"] < t["PSC"]["high"] < 2.0
+    assert t["PSC"]["share_above"] == 1.0
+    assert t["SR"]["A − B"] == 0.0
+
+
+def test_a_noisy_sr_difference_has_an_interval_spanning_zero():
+    rng = np.random.default_rng(2)
+    a, b = rng.random(100) < 0.45, rng.random(100) < 0.44
+    t = by_metric(paired_differences(rows(a.astype(int), [1.0] * 100), rows(b.astype(int), [1.0] * 100)))
+    assert t["SR"]["low"] < 0 < t["SR"]["high"]
+    assert t["SR"]["A − B"] == pytest.approx(100 * (a.mean() - b.mean()))
+
+
+def test_pairing_keeps_only_shared_episodes_in_order():
+    a = rows([1, 0, 1], [1.0, 0.5, 0.9])
+    b = list(reversed(rows([0, 0], [0.2, 0.3])))
+    pa, pb = pair_rows(a, b)
+    assert [r["episode_id"] for r in pa] == [r["episode_id"] for r in pb] == ["e0", "e1"]
+    with pytest.raises(HumaError, match="share no episode"):
+        pair_rows(a, rows([1], [1.0], prefix="other"))
+
+
+def test_bad_settings_and_missing_runs_get_one_line_errors(tmp_path):
+    a = rows([1], [1.0])
+    with pytest.raises(HumaError, match="--samples"):
+        paired_differences(a, a, samples=10)
+    with pytest.raises(HumaError, match="--level"):
+        paired_differences(a, a, level=1.0)
+    with pytest.raises(HumaError, match="no episode rows"):
+        read_run(tmp_path)
+
+
+def test_cli_compares_two_run_folders(tmp_path, capsys):
+    for name, success in (("astar", [1, 0, 1, 1]), ("orca", [0, 0, 1, 1])):
+        (tmp_path / name).mkdir()
+        run = [dict(r, method=name) for r in rows(success, [0.9, 0.8, 1.0, 0.7])]
+        (tmp_path / name / "episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in run))
+    assert main(["compare", str(tmp_path / "astar"), str(tmp_path / "orca" / "episodes.jsonl"),
+                 "--samples", "200"]) == 0
+    out = capsys.readouterr().out
+    assert "A = astar" in out and "B = orca" in out and "4 episodes" in out and "95 % interval" in out
+    assert "| SR | 75.00 | 50.00 | 25.00 |" in out
+    assert main(["compare", str(tmp_path / "astar"), str(tmp_path / "nothing")]) == 2
+    assert "no episode rows" in capsys.readouterr().err
