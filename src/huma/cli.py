@@ -143,9 +143,11 @@ def cmd_compare(args) -> int:
     pa, pb = pair_rows(rows_a, rows_b)
     if len(pa) < max(len(rows_a), len(rows_b)):
         print(f"compared on the {len(pa)} episodes both ran (A has {len(rows_a)}, B has {len(rows_b)})")
-    table = paired_differences(pa, pb, samples=args.samples, level=args.level, seed=args.seed)
+    table = paired_differences(pa, pb, samples=args.samples, level=args.level, seed=args.seed, unit=args.unit)
     name = lambda rows, path: rows[0].get("method") or str(path)
-    print(f"A = {name(pa, args.run_a)} ({args.run_a}), B = {name(pb, args.run_b)} ({args.run_b}), {len(pa)} episodes")
+    scenes = len({r["scene_id"] for r in pa})
+    print(f"A = {name(pa, args.run_a)} ({args.run_a}), B = {name(pb, args.run_b)} ({args.run_b}), "
+          f"{len(pa)} episodes on {scenes} scene{'s' * (scenes != 1)}, resampling {args.unit}s")
     interval = f"{100 * args.level:g} % interval"
     for row in table:
         row[interval] = f"[{row['low']:+.2f}, {row['high']:+.2f}]"
@@ -264,6 +266,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run_b", help="another run on the same episodes")
     p.add_argument("--samples", type=int, default=10000, help="bootstrap resamples")
     p.add_argument("--level", type=float, default=0.95, help="interval coverage")
+    p.add_argument("--unit", default="scene", help="what the bootstrap resamples: scene (default) or episode")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_compare)
 

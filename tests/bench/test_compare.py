@@ -10,8 +10,8 @@ from huma.cli import main
 from huma.errors import HumaError
 
 
-def rows(success, psc, prefix="e"):
-    return [{"scene_id": "s", "episode_id": f"{prefix}{i}", "success": s, "spl": 0.8 * s, "psc": p,
+def rows(success, psc, prefix="e", per_scene=5):
+    return [{"scene_id": f"s{i // per_scene}", "episode_id": f"{prefix}{i}", "success": s, "spl": 0.8 * s, "psc": p,
              "human_collision": 1 - s, "method": "m"} for i, (s, p) in enumerate(zip(success, psc))]
 
 
@@ -52,6 +52,18 @@ def test_a_noisy_sr_difference_has_an_interval_spanning_zero():
     assert t["SR"]["A − B"] == pytest.approx(100 * (a.mean() - b.mean()))
 
 
+def test_scene_resampling_widens_the_interval_when_a_layout_decides_the_difference():
+    """A gain that comes from a few layouts is less certain than its per-episode spread says."""
+    rng = np.random.default_rng(3)
+    b = rng.uniform(0.6, 0.9, 200)
+    a = b + np.where(np.arange(200) < 40, 0.05, 0.0)  # 4 of 20 layouts gain 5 points, the rest nothing
+    ra, rb = rows([1] * 200, a, per_scene=10), rows([1] * 200, b, per_scene=10)
+    width = {unit: by_metric(paired_differences(ra, rb, samples=2000, unit=unit))["PSC"] for unit in ("scene", "episode")}
+    assert width["scene"]["A − B"] == width["episode"]["A − B"] == pytest.approx(1.0)
+    span = {unit: t["high"] - t["low"] for unit, t in width.items()}
+    assert span["scene"] > 1.5 * span["episode"]
+
+
 def test_pairing_keeps_only_shared_episodes_in_order():
     a = rows([1, 0, 1], [1.0, 0.5, 0.9])
     b = list(reversed(rows([0, 0], [0.2, 0.3])))
@@ -67,6 +79,8 @@ def test_bad_settings_and_missing_runs_get_one_line_errors(tmp_path):
         paired_differences(a, a, samples=10)
     with pytest.raises(HumaError, match="--level"):
         paired_differences(a, a, level=1.0)
+    with pytest.raises(HumaError, match="--unit"):
+        paired_differences(a, a, unit="layout")
     with pytest.raises(HumaError, match="no episode rows"):
         read_run(tmp_path)
 
@@ -79,7 +93,7 @@ def test_cli_compares_two_run_folders(tmp_path, capsys):
     assert main(["compare", str(tmp_path / "astar"), str(tmp_path / "orca" / "episodes.jsonl"),
                  "--samples", "200"]) == 0
     out = capsys.readouterr().out
-    assert "A = astar" in out and "B = orca" in out and "4 episodes" in out and "95 % interval" in out
+    assert "A = astar" in out and "B = orca" in out and "4 episodes on 1 scene, resampling scenes" in out and "95 % interval" in out
     assert "| SR | 75.00 | 50.00 | 25.00 |" in out
     assert main(["compare", str(tmp_path / "astar"), str(tmp_path / "nothing")]) == 2
     assert "no episode rows" in capsys.readouterr().err

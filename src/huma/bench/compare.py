@@ -7,6 +7,11 @@ take the mean of the per-episode differences (run A minus run B) each time. Epis
 then cancels, and the interval is much narrower than the two runs' own intervals would suggest.
 The percentile bootstrap is used; with 10,000 resamples its end points move by about 0.05 points
 between seeds.
+
+Episodes on one layout are not independent: a layout whose corridors trap one policy traps it
+in all ten of its episodes. By default the resampled unit is therefore the scene (a cluster
+bootstrap: draw scenes with replacement, pool their episodes), which widens the interval to what
+a fresh set of layouts would show; ``unit="episode"`` gives the narrower, per-episode one.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from huma.errors import HumaError
 from huma.metrics import SUMMARY_KEYS
 
 METRIC_NAMES = dict(zip(SUMMARY_KEYS, ("SR", "SPL", "PSC", "H-Coll")))
+UNITS = ("scene", "episode")
 CHUNK = 1000  # resamples drawn at once, so 10,000 × 3,000 episodes never sits in memory whole
 
 
@@ -44,25 +50,35 @@ def pair_rows(rows_a: list[dict], rows_b: list[dict]) -> tuple[list[dict], list[
 
 
 def paired_differences(rows_a: list[dict], rows_b: list[dict], samples: int = 10000, level: float = 0.95,
-                       seed: int = 0) -> list[dict]:
+                       seed: int = 0, unit: str = "scene") -> list[dict]:
     """Per metric: A's and B's mean (%), A − B, and its paired percentile-bootstrap interval.
 
-    ``rows_a`` and ``rows_b`` must already be paired (:func:`pair_rows`). ``share_above`` is the
-    fraction of resamples in which A − B is positive, a one-sided reading of the same numbers.
+    ``rows_a`` and ``rows_b`` must already be paired (:func:`pair_rows`). ``unit`` is what is
+    resampled: ``"scene"`` (every episode of a drawn scene, the default) or ``"episode"``.
+    ``share_above`` is the fraction of resamples in which A − B is positive, a one-sided reading
+    of the same numbers.
     """
     if samples < 100:
         raise HumaError(f"--samples must be at least 100, got {samples}")
     if not 0.5 <= level < 1.0:
         raise HumaError(f"--level must be in [0.5, 1), got {level}")
-    n = len(rows_a)
+    if unit not in UNITS:
+        raise HumaError(f"--unit must be one of {', '.join(UNITS)}, got {unit!r}")
     rng = np.random.default_rng(seed)
+    # per-unit sums of the differences and episode counts: a resample's mean is sum / count
+    groups = [r["scene_id"] if unit == "scene" else i for i, r in enumerate(rows_a)]
+    _, member = np.unique(np.array(groups, dtype=object).astype(str), return_inverse=True)
+    units = int(member.max()) + 1
+    counts = np.bincount(member, minlength=units).astype(float)
     diffs = {k: 100.0 * (np.array([float(r[k]) for r in rows_a]) - np.array([float(r[k]) for r in rows_b]))
              for k in SUMMARY_KEYS}
+    sums = {k: np.bincount(member, weights=diffs[k], minlength=units) for k in SUMMARY_KEYS}
     boot = {k: [] for k in SUMMARY_KEYS}
     for start in range(0, samples, CHUNK):
-        idx = rng.integers(0, n, size=(min(CHUNK, samples - start), n))
+        idx = rng.integers(0, units, size=(min(CHUNK, samples - start), units))
+        n = counts[idx].sum(axis=1)
         for k in SUMMARY_KEYS:
-            boot[k].append(diffs[k][idx].mean(axis=1))
+            boot[k].append(sums[k][idx].sum(axis=1) / n)
     table = []
     for k in SUMMARY_KEYS:
         b = np.concatenate(boot[k])
