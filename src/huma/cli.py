@@ -252,7 +252,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("eval", help="evaluate a policy on an episode set; one JSON line per episode")
     add_policy_arguments(p)
-    p.add_argument("--episodes", default="val", help="built-in set (val, train, smoke) or a .json.gz file")
+    p.add_argument("--episodes", default="val", help="built-in set (val, test, train, smoke) or a .json.gz file")
     p.add_argument("--out", required=True, help="output directory (re-running resumes)")
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
@@ -289,7 +289,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_import_habitat(ep)
     p = ep.add_parser("build-sets", help="regenerate the built-in sets shipped in huma/assets/episodes")
-    p.add_argument("names", nargs="*", help="val, train, smoke (default: all)")
+    p.add_argument("names", nargs="*", help="val, test, train, smoke (default: all)")
     p.set_defaults(func=cmd_build_sets)
 
     p = sub.add_parser("render", help="write a video (GIF or MP4) of one episode")

@@ -155,3 +155,14 @@ def test_resume_after_a_torn_last_line(map_episodes, tmp_path):
     assert main(["eval", "--policy", "astar", "--episodes", str(map_episodes), "--out", str(out)]) == 0
     rows = [json.loads(line) for line in path.read_text().splitlines()]
     assert len(rows) == 3 and len({r["episode_id"] for r in rows}) == 3
+
+
+def test_builtin_evaluation_sets_use_disjoint_layouts():
+    """val chooses, test only reports: neither may share a layout with the other or with training."""
+    from huma.bench.sets import BUILTIN_SETS, load_episode_set
+
+    layouts = {name: {e.scene_id for e in load_episode_set(name)} for name in ("val", "test")}
+    assert len(load_episode_set("test")) == 300 and len(layouts["test"]) == 30
+    assert not layouts["val"] & layouts["test"]
+    for name in ("val", "test"):
+        assert min(BUILTIN_SETS[name][0]) >= 100000  # the training split's layouts are seeds 0-99 999

@@ -2,6 +2,9 @@
 
 * ``val`` — the procedural validation set: 300 episodes, 10 on each of 30 layouts with seeds
   100000–100029 (never used for training), homes and offices mixed.
+* ``test`` — a held-out check set built the same way on layouts with seeds 300000–300029: it
+  chooses nothing (no checkpoint, threshold or setting is picked on it), so its margins are not
+  inflated by the choices made on ``val`` (docs/rl.md, "A second check set").
 * ``train`` — the training split: layouts with seeds 0–99 999 (``train`` ships 2,000 episodes on
   seeds 0–199; ``huma episodes generate --procedural`` makes more).
 * ``smoke`` — 6 short episodes on 2 layouts, for the demo, CI and quick checks.
@@ -22,10 +25,12 @@ from huma.sim.episodes import Episode, read_episode_file
 VAL_SEEDS = range(100000, 100030)
 TRAIN_SEEDS = range(0, 200)
 SMOKE_SEEDS = range(200000, 200002)
+TEST_SEEDS = range(300000, 300030)
 
 BUILTIN_SETS = {
     # name: (seeds, episodes per layout, distance range)
     "val": (VAL_SEEDS, 10, (4.0, 15.0)),
+    "test": (TEST_SEEDS, 10, (4.0, 15.0)),
     "train": (TRAIN_SEEDS, 10, (4.0, 15.0)),
     "smoke": (SMOKE_SEEDS, 3, (3.0, 8.0)),
 }
