@@ -18,7 +18,7 @@ Results and the exact commands: docs/rl.md, "DAgger with dataset aggregation".
     python experiments/aggregated_dagger.py collect --weights W --episodes E --out DIR --seed S [--privileged]
     python experiments/aggregated_dagger.py fit --init W [--data DIR...] [--far-only DIR...] \
         [--near-own DIR...] [--own-good DIR...] --holdout DIR --out W2 [--aux [--aux-plain]] [--occupancy] \
-        [--stop-below M --near-goal M --anchor K]
+        [--stop-below M --near-goal M --anchor K] [--before-collision K]
     python experiments/aggregated_dagger.py agreement --weights W --episodes E --teacher-w-ps 3
 
 ``agreement`` measures where a reweighted teacher's labels differ from the default one's, which
@@ -167,8 +167,31 @@ def good_episode_steps(shards: list[dict[str, torch.Tensor]], success_distance: 
     return list(good.split(ROLLOUT_STEPS))
 
 
+def collision_precursor_steps(shards: list[dict[str, torch.Tensor]], k: int, max_steps: int,
+                              near: float = 1.0) -> list[torch.Tensor]:
+    """Per shard, 1 at the last ``k`` steps of every episode that ended in a human collision.
+
+    A collision ends the episode (Falcon), so such an episode is one cut short (fewer than
+    ``max_steps`` steps) whose last action is not STOP and whose last step had someone within
+    ``near`` metres (the contact distance is 0.55 m; a step moves the robot 0.25 m and a person
+    about 0.1 m). These are the steps where the student's own choices led into the person: on
+    the α = 0.6 average's collections it agreed with the teacher on 56 % of them, against 76 %
+    overall. Shards are joined along time as in :func:`good_episode_steps`."""
+    masks = torch.cat([s["masks"] for s in shards])
+    actions = torch.cat([s["actions"] for s in shards])
+    nearest = torch.cat([s["human_distance"] for s in shards])
+    marked = torch.zeros_like(masks)
+    for e in range(masks.shape[1]):
+        starts = [0] + torch.nonzero(masks[1:, e] == 0).flatten().add(1).tolist()
+        for a, b in itertools.pairwise(starts):
+            if b - a < max_steps and actions[b - 1, e] != 0 and nearest[b - 1, e] < near:
+                marked[max(a, b - k):b, e] = 1.0
+    return list(marked.split(ROLLOUT_STEPS))
+
+
 def load_shards(dirs: list[str], far_only: float | None = None, near_own: float | None = None,
-                own_good: float | None = None) -> list[dict[str, torch.Tensor]]:
+                own_good: float | None = None,
+                before_collision: int | None = None) -> list[dict[str, torch.Tensor]]:
     """Every full-length shard under ``dirs`` (a shorter last rollout is skipped), each with a
     per-step loss ``weight``: 1, or with ``far_only`` 1 only where the nearest person was at
     least that far (the steps whose labels another teacher would mostly share). With
@@ -186,9 +209,10 @@ def load_shards(dirs: list[str], far_only: float | None = None, near_own: float 
         loaded = []
         for f in files:
             s = load_file(str(f))
-            if (far_only is not None or near_own is not None or own_good is not None) and "human_distance" not in s:
+            if (far_only is not None or near_own is not None or own_good is not None or before_collision is not None) \
+                    and "human_distance" not in s:
                 sys.exit(f"{f}: no human_distance (collected before it was recorded); "
-                         "it cannot be used with --far-only, --near-own or --own-good")
+                         "it cannot be used with --far-only, --near-own, --own-good or --before-collision")
             if near_own is not None:
                 s["expert_actions"] = torch.where(s["human_distance"] >= near_own, s["expert_actions"], s["actions"])
             if s["depth"].shape[0] == ROLLOUT_STEPS:
@@ -199,6 +223,10 @@ def load_shards(dirs: list[str], far_only: float | None = None, near_own: float 
             success_distance = make_world_config().success_distance
             for s, good in zip(loaded, good_episode_steps(loaded, success_distance, own_good)):
                 s["expert_actions"], s["weight"] = s["actions"], good
+        if before_collision is not None and loaded:
+            for s, marked in zip(loaded, collision_precursor_steps(loaded, before_collision,
+                                                                   make_world_config().max_steps)):
+                s["weight"] = s["weight"] * marked
         seqs += loaded
     return seqs
 
@@ -300,7 +328,7 @@ def fit(a: argparse.Namespace) -> None:
     torch.manual_seed(a.seed)
     if not (a.data or a.far_only or a.near_own or a.own_good):
         sys.exit("fit: no shards to train on; give --data, --far-only, --near-own and/or --own-good DIR...")
-    train = load_shards(a.data) + (load_shards(a.far_only, a.far_distance) if a.far_only else []) \
+    train = load_shards(a.data, before_collision=a.before_collision) + (load_shards(a.far_only, a.far_distance) if a.far_only else []) \
         + (load_shards(a.near_own, near_own=a.far_distance) if a.near_own else []) \
         + (load_shards(a.own_good, own_good=a.min_psc) if a.own_good else [])
     if a.stop_below is not None:
@@ -335,7 +363,8 @@ def fit(a: argparse.Namespace) -> None:
     opt = torch.optim.Adam(params, lr=a.lr, eps=1e-5)
     print("epoch 0", holdout_accuracy(net, hold), flush=True)
     all_idx = [(s, e) for s in range(len(train)) for e in range(NUM_ENVS)]
-    if a.own_good or a.near_goal is not None or a.near_people is not None:  # most sequences carry no loss; only then, so earlier fits reproduce
+    if a.own_good or a.near_goal is not None or a.near_people is not None or a.before_collision is not None:
+        # most sequences carry no loss; skipped only then, so earlier fits reproduce
         all_idx = [(s, e) for s, e in all_idx if float(train[s]["weight"][:, e].sum()) > 0]
     steps_per_epoch = len(all_idx) // a.batch_seqs
     total = int(a.epochs * steps_per_epoch)
@@ -434,6 +463,9 @@ def main() -> None:
                    help="metres: count the loss only where the point-goal is closer than this")
     f.add_argument("--near-people", type=float, default=None,
                    help="metres: count the loss only where the nearest person is closer than this")
+    f.add_argument("--before-collision", type=int, default=None, metavar="K",
+                   help="count the loss of the --data shards only on the last K steps of the episodes "
+                        "that ended in a human collision")
     f.add_argument("--anchor", type=float, default=None,
                    help="weight of KL(π_init ‖ π) on the steps whose label does not count: a targeted fix "
                         "that leaves the rest of the policy where it was")
