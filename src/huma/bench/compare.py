@@ -1,17 +1,18 @@
 """Paired comparison of two evaluation runs on the same episodes, with bootstrap intervals.
 
-A 300-episode set measures SR to about ±3 points, and PSC, a per-episode ratio, to about ±1, so
-whether one policy "beats" another by a point is a statistical question. Both runs share their
-episodes, so the right interval is the paired one: resample episodes with replacement, and
-take the mean of the per-episode differences (run A minus run B) each time. Episode difficulty
-then cancels, and the interval is much narrower than the two runs' own intervals would suggest.
-The percentile bootstrap is used; with 10,000 resamples its end points move by about 0.05 points
-between seeds.
+On 300 episodes SR has a standard error of about 3 points and PSC, a per-episode ratio, of
+about 0.6 (the stop-fixed average on val), so whether one policy "beats" another by a point is a
+statistical question. Both runs share their episodes, so the right interval is the paired one:
+resample episodes with replacement and take the mean of the per-episode differences (run A
+minus run B) each time. Episode difficulty then cancels, and the interval is narrower than the
+two runs' own intervals would suggest. The percentile bootstrap is used; with 10,000 resamples
+the PSC end points move by about 0.05 points between seeds, the SR ones by one episode at most.
 
 Episodes on one layout are not independent: a layout whose corridors trap one policy traps it
 in all ten of its episodes. By default the resampled unit is therefore the scene (a cluster
-bootstrap: draw scenes with replacement, pool their episodes), which widens the interval to what
-a fresh set of layouts would show; ``unit="episode"`` gives the narrower, per-episode one.
+bootstrap: draw scenes with replacement, pool their episodes), which keeps that layout-to-layout
+spread in the interval; ``unit="episode"`` gives the per-episode one. Neither covers choices
+made on the same set (a checkpoint picked because it scored well there).
 """
 
 from __future__ import annotations
