@@ -142,28 +142,36 @@ def teacher_agreement(a: argparse.Namespace) -> None:
         print(f"nearest person {lo:.1f}-{hi:.1f} m: {int(n)} states, agreement {s_ / max(n, 1):.3f}")
 
 
+def finished_episodes(shards: list[dict[str, torch.Tensor]]):
+    """The joined collection (each key concatenated along time) and its finished episodes as
+    ``(env, first step, end step)``.
+
+    The shards of one ``collect`` run are consecutive rollouts of the same 16 envs, so they are
+    joined along time and cut into episodes at ``masks == 0``; the last, unfinished episode of
+    each env is left out."""
+    joined = {k: torch.cat([s[k] for s in shards]) for k in ("masks", "actions", "pointgoal", "human_distance")}
+    masks = joined["masks"]
+    spans = [(e, a, b) for e in range(masks.shape[1])
+             for a, b in itertools.pairwise([0] + torch.nonzero(masks[1:, e] == 0).flatten().add(1).tolist())]
+    return joined, spans
+
+
 def good_episode_steps(shards: list[dict[str, torch.Tensor]], success_distance: float,
                        min_psc: float) -> list[torch.Tensor]:
     """Per shard, 1 at the steps of episodes that reached the goal while keeping personal space.
 
-    The shards of one ``collect`` run are consecutive rollouts of the same 16 envs, so they are
-    joined along time and cut into episodes at ``masks == 0``. An episode is a success if its
-    last action is STOP with the point-goal closer than ``success_distance`` (Euclidean, so at
-    most the geodesic one), and its PSC is the share of its steps after the first with the
-    nearest person at 1 m or more (Euclidean, so a lower bound of Falcon's geodesic PSC). The
-    last, unfinished episode of each env counts as not good."""
-    masks = torch.cat([s["masks"] for s in shards])
-    actions = torch.cat([s["actions"] for s in shards])
-    goal = torch.cat([s["pointgoal"][..., 0] for s in shards])
-    near = torch.cat([s["human_distance"] for s in shards])
-    good = torch.zeros_like(masks)
-    for e in range(masks.shape[1]):
-        starts = [0] + torch.nonzero(masks[1:, e] == 0).flatten().add(1).tolist()
-        for a, b in itertools.pairwise(starts):
-            steps = near[a + 1:b, e]
-            psc = float((steps >= 1.0).float().mean()) if len(steps) else 1.0
-            if actions[b - 1, e] == 0 and goal[b - 1, e] < success_distance and psc >= min_psc:
-                good[a:b, e] = 1.0
+    An episode (:func:`finished_episodes`) is a success if its last action is STOP with the
+    point-goal closer than ``success_distance`` (Euclidean, so at most the geodesic one), and
+    its PSC is the share of its steps after the first with the nearest person at 1 m or more
+    (Euclidean, so a lower bound of Falcon's geodesic PSC)."""
+    joined, spans = finished_episodes(shards)
+    actions, goal, near = joined["actions"], joined["pointgoal"][..., 0], joined["human_distance"]
+    good = torch.zeros_like(joined["masks"])
+    for e, a, b in spans:
+        steps = near[a + 1:b, e]
+        psc = float((steps >= 1.0).float().mean()) if len(steps) else 1.0
+        if actions[b - 1, e] == 0 and goal[b - 1, e] < success_distance and psc >= min_psc:
+            good[a:b, e] = 1.0
     return list(good.split(ROLLOUT_STEPS))
 
 
@@ -171,21 +179,18 @@ def collision_precursor_steps(shards: list[dict[str, torch.Tensor]], k: int, max
                               near: float = 1.0) -> list[torch.Tensor]:
     """Per shard, 1 at the last ``k`` steps of every episode that ended in a human collision.
 
-    A collision ends the episode (Falcon), so such an episode is one cut short (fewer than
-    ``max_steps`` steps) whose last action is not STOP and whose last step had someone within
-    ``near`` metres (the contact distance is 0.55 m; a step moves the robot 0.25 m and a person
-    about 0.1 m). These are the steps where the student's own choices led into the person: on
-    the α = 0.6 average's collections it agreed with the teacher on 56 % of them, against 76 %
-    overall. Shards are joined along time as in :func:`good_episode_steps`."""
-    masks = torch.cat([s["masks"] for s in shards])
-    actions = torch.cat([s["actions"] for s in shards])
-    nearest = torch.cat([s["human_distance"] for s in shards])
-    marked = torch.zeros_like(masks)
-    for e in range(masks.shape[1]):
-        starts = [0] + torch.nonzero(masks[1:, e] == 0).flatten().add(1).tolist()
-        for a, b in itertools.pairwise(starts):
-            if b - a < max_steps and actions[b - 1, e] != 0 and nearest[b - 1, e] < near:
-                marked[max(a, b - k):b, e] = 1.0
+    A collision ends the episode (Falcon), so such an episode (:func:`finished_episodes`) is one
+    cut short (fewer than ``max_steps`` steps) whose last action is not STOP and whose last step
+    had someone within ``near`` metres (the contact distance is 0.55 m; a step moves the robot
+    0.25 m and a person about 0.1 m). These are the steps where the student's own choices led
+    into the person: on the α = 0.6 average's collections it agreed with the teacher on 56 % of
+    them, against 76 % overall."""
+    joined, spans = finished_episodes(shards)
+    actions, nearest = joined["actions"], joined["human_distance"]
+    marked = torch.zeros_like(joined["masks"])
+    for e, a, b in spans:
+        if b - a < max_steps and actions[b - 1, e] != 0 and nearest[b - 1, e] < near:
+            marked[max(a, b - k):b, e] = 1.0
     return list(marked.split(ROLLOUT_STEPS))
 
 
