@@ -152,7 +152,7 @@ def cmd_compare(args) -> int:
     for row in table:
         row[interval] = f"[{row['low']:+.2f}, {row['high']:+.2f}]"
         row["P(A − B > 0)"] = row["share_above"]
-    print(markdown_table(table, ["metric", "A", "B", "A − B", interval, "P(A − B > 0)"]))
+    print(markdown_table(table, ["metric", "episodes", "A", "B", "A − B", interval, "P(A − B > 0)"]))
     return 0
 
 

@@ -64,6 +64,24 @@ def test_scene_resampling_widens_the_interval_when_a_layout_decides_the_differen
     assert span["scene"] > 1.5 * span["episode"]
 
 
+def test_psc_where_both_succeed_counts_only_those_episodes():
+    """A collision cut short (high PSC, few steps) must not enter the both-succeed row."""
+    a = rows([1, 1, 0, 1], [0.90, 0.80, 1.00, 0.70])
+    b = rows([1, 0, 1, 1], [0.80, 0.99, 0.60, 0.75])
+    t = by_metric(paired_differences(a, b, samples=500, unit="episode"))
+    both = t["PSC (both succeed)"]
+    assert both["episodes"] == 2
+    assert both["A"] == pytest.approx(80.0) and both["B"] == pytest.approx(77.5)
+    assert both["A − B"] == pytest.approx(2.5)
+    assert both["low"] <= 2.5 <= both["high"] and -5.0 - 1e-9 <= both["low"] and both["high"] <= 10.0 + 1e-9
+    assert t["PSC"]["A − B"] == pytest.approx(100 * (0.85 - 0.785))
+
+
+def test_psc_where_both_succeed_is_empty_when_no_episode_is_shared_success():
+    both = by_metric(paired_differences(rows([1, 0], [0.9, 0.8]), rows([0, 1], [0.7, 0.6]), samples=200))
+    assert both["PSC (both succeed)"]["episodes"] == 0 and np.isnan(both["PSC (both succeed)"]["A − B"])
+
+
 def test_pairing_keeps_only_shared_episodes_in_order():
     a = rows([1, 0, 1], [1.0, 0.5, 0.9])
     b = list(reversed(rows([0, 0], [0.2, 0.3])))
@@ -94,6 +112,7 @@ def test_cli_compares_two_run_folders(tmp_path, capsys):
                  "--samples", "200"]) == 0
     out = capsys.readouterr().out
     assert "A = astar" in out and "B = orca" in out and "4 episodes on 1 scene, resampling scenes" in out and "95 % interval" in out
-    assert "| SR | 75.00 | 50.00 | 25.00 |" in out
+    assert "| SR | 4 | 75.00 | 50.00 | 25.00 |" in out
+    assert "| PSC (both succeed) | 2 | 85.00 | 85.00 | 0.00 |" in out
     assert main(["compare", str(tmp_path / "astar"), str(tmp_path / "nothing")]) == 2
     assert "no episode rows" in capsys.readouterr().err

@@ -13,6 +13,13 @@ in all ten of its episodes. By default the resampled unit is therefore the scene
 bootstrap: draw scenes with replacement, pool their episodes), which keeps that layout-to-layout
 spread in the interval; ``unit="episode"`` gives the per-episode one. Neither covers choices
 made on the same set (a checkpoint picked because it scored well there).
+
+Falcon's PSC is a per-episode share of that episode's own steps, and a human collision ends the
+episode. A policy that walks into the first person it meets therefore ends its crowded episodes
+after a short, mostly compliant approach, while one that survives the encounter adds every close
+step of it: on val the privileged teacher, which collides in 9 % of its episodes, keeps PSC 86.86
+against A*'s 89.78 with 56 % collisions. The table therefore adds a PSC row over only the
+episodes that both policies completed, where both ran to the goal through the same crowd.
 """
 
 from __future__ import annotations
@@ -57,7 +64,9 @@ def paired_differences(rows_a: list[dict], rows_b: list[dict], samples: int = 10
     ``rows_a`` and ``rows_b`` must already be paired (:func:`pair_rows`). ``unit`` is what is
     resampled: ``"scene"`` (every episode of a drawn scene, the default) or ``"episode"``.
     ``share_above`` is the fraction of resamples in which A − B is positive, a one-sided reading
-    of the same numbers.
+    of the same numbers. After the four metrics comes ``PSC (both succeed)``, the PSC over the
+    episodes both runs completed (``episodes`` of them; the module docstring says why); a
+    resample that draws none of them is left out of its interval.
     """
     if samples < 100:
         raise HumaError(f"--samples must be at least 100, got {samples}")
@@ -66,27 +75,39 @@ def paired_differences(rows_a: list[dict], rows_b: list[dict], samples: int = 10
     if unit not in UNITS:
         raise HumaError(f"--unit must be one of {', '.join(UNITS)}, got {unit!r}")
     rng = np.random.default_rng(seed)
-    # per-unit sums of the differences and episode counts: a resample's mean is sum / count
     groups = [r["scene_id"] if unit == "scene" else i for i, r in enumerate(rows_a)]
     _, member = np.unique(np.array(groups, dtype=object).astype(str), return_inverse=True)
+    draws = [rng.integers(0, int(member.max()) + 1, size=(min(CHUNK, samples - start), int(member.max()) + 1))
+             for start in range(0, samples, CHUNK)]
+    column = lambda rows, k: 100.0 * np.array([float(r[k]) for r in rows])
+    everywhere = np.ones(len(rows_a))
+    both_succeed = (column(rows_a, "success") > 0) & (column(rows_b, "success") > 0)
+    rows = [(METRIC_NAMES[k], column(rows_a, k), column(rows_b, k), everywhere) for k in SUMMARY_KEYS]
+    rows.append(("PSC (both succeed)", column(rows_a, "psc"), column(rows_b, "psc"), both_succeed.astype(float)))
+    return [_bootstrap_row(name, a, b, weight, member, draws, level) for name, a, b, weight in rows]
+
+
+def _bootstrap_row(name: str, a: np.ndarray, b: np.ndarray, weight: np.ndarray, member: np.ndarray,
+                   draws: list[np.ndarray], level: float) -> dict:
+    """One table row: the weighted means of ``a`` and ``b`` and the resampled means of ``a − b``.
+
+    A resample draws units (``member`` maps each episode to its unit) with replacement; its mean is
+    the sum of the drawn units' weighted differences over the sum of their weights, so per-unit
+    sums are formed once and each resample costs one gather."""
     units = int(member.max()) + 1
-    counts = np.bincount(member, minlength=units).astype(float)
-    diffs = {k: 100.0 * (np.array([float(r[k]) for r in rows_a]) - np.array([float(r[k]) for r in rows_b]))
-             for k in SUMMARY_KEYS}
-    sums = {k: np.bincount(member, weights=diffs[k], minlength=units) for k in SUMMARY_KEYS}
-    boot = {k: [] for k in SUMMARY_KEYS}
-    for start in range(0, samples, CHUNK):
-        idx = rng.integers(0, units, size=(min(CHUNK, samples - start), units))
+    counts = np.bincount(member, weights=weight, minlength=units)
+    sums = np.bincount(member, weights=(a - b) * weight, minlength=units)
+    boot = []
+    for idx in draws:
         n = counts[idx].sum(axis=1)
-        for k in SUMMARY_KEYS:
-            boot[k].append(sums[k][idx].sum(axis=1) / n)
-    table = []
-    for k in SUMMARY_KEYS:
-        b = np.concatenate(boot[k])
-        low, high = np.quantile(b, [(1 - level) / 2, (1 + level) / 2])
-        table.append({"metric": METRIC_NAMES[k],
-                      "A": 100.0 * float(np.mean([float(r[k]) for r in rows_a])),
-                      "B": 100.0 * float(np.mean([float(r[k]) for r in rows_b])),
-                      "A − B": float(diffs[k].mean()), "low": float(low), "high": float(high),
-                      "share_above": float(np.mean(b > 0))})
-    return table
+        boot.append(sums[idx].sum(axis=1)[n > 0] / n[n > 0])
+    b_all = np.concatenate(boot)
+    total = weight.sum()
+    if total == 0 or len(b_all) == 0:
+        nan = float("nan")
+        return {"metric": name, "episodes": 0, "A": nan, "B": nan, "A − B": nan, "low": nan, "high": nan,
+                "share_above": nan}
+    low, high = np.quantile(b_all, [(1 - level) / 2, (1 + level) / 2])
+    mean = lambda x: float((x * weight).sum() / total)
+    return {"metric": name, "episodes": int(total), "A": mean(a), "B": mean(b), "A − B": mean(a - b),
+            "low": float(low), "high": float(high), "share_above": float(np.mean(b_all > 0))}
