@@ -16,10 +16,11 @@ where the simulator labels ~350 samples/s per core, so labels are no longer the 
 Results and the exact commands: docs/rl.md, "DAgger with dataset aggregation".
 
     python experiments/aggregated_dagger.py collect --weights W --episodes E --out DIR --seed S [--privileged]
-    python experiments/aggregated_dagger.py fit --init W [--data DIR...] [--far-only DIR...] \
+    python experiments/aggregated_dagger.py fit (--init W | --scratch small [--hidden-size N]) [--data DIR...] [--far-only DIR...] \
         [--near-own DIR...] [--own-good DIR...] --holdout DIR --out W2 [--aux [--aux-plain]] [--occupancy] \
         [--stop-below M --near-goal M --anchor K] [--before-collision K]
     python experiments/aggregated_dagger.py agreement --weights W --episodes E --teacher-w-ps 3
+    python experiments/aggregated_dagger.py widen --weights W --hidden-size 256 --out W2
 
 ``agreement`` measures where a reweighted teacher's labels differ from the default one's, which
 ``fit --far-only`` uses to keep only the default labels the two teachers share; ``--privileged``
@@ -27,12 +28,15 @@ and ``--aux`` add Falcon's auxiliary heads (count, positions, future paths) to t
 ``--occupancy`` an order-free one (who is in which sector around the robot). ``--own-good``
 imitates the student's own successful, spacious episodes; ``--stop-below`` with ``--near-goal``
 and ``--anchor`` retrains only where the student stops, keeping the rest of the policy
-(``--train-only stop-logit``: exactly).
+(``--train-only stop-logit``: exactly). ``fit --scratch`` starts a fresh network (of another
+width with ``--hidden-size``) instead, and ``widen`` makes an existing one wider without changing
+what it does, to test whether the 128-unit LSTM limits what the student can learn.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import math
 import sys
@@ -46,7 +50,7 @@ from safetensors.torch import load_file, save_file
 from torch import nn
 
 from huma.config import make_world_config
-from huma.policies.rl import AuxConfig, AuxHeads
+from huma.policies.rl import NET_CONFIGS, AuxConfig, AuxHeads, PointNavNet
 from huma.rl.bc import dagger_behaviour
 from huma.rl.checkpoint import load_inference, save_inference
 from huma.rl.simenv import PolicyExpert, make_sim_envs
@@ -303,8 +307,77 @@ def occupancy_target(human_future: torch.Tensor) -> torch.Tensor:
     return cells
 
 
+def start_state(net, stored: torch.Tensor, zero_start: bool) -> torch.Tensor:
+    """The LSTM state each sequence starts from: the collecting policy's, or zeros for a network of
+    another lineage (``fit --scratch`` or ``--zero-start``), for which the collecting policy's state
+    means nothing; it then reads each 128-step sequence without its past.
+    A network widened from the collecting one (``widen``) gets the stored state with its new units
+    at zero; their outgoing weights start at zero, so this is the state the narrow one had."""
+    if zero_start:
+        return net.initial_hidden(stored.shape[0])
+    extra = net.cfg.hidden_size - stored.shape[-1]
+    return F.pad(stored, (0, extra)) if extra > 0 else stored
+
+
 @torch.no_grad()
-def holdout_accuracy(net, shards) -> dict[str, float]:
+def widen_lstm(net: PointNavNet, hidden_size: int, seed: int) -> PointNavNet:
+    """The same policy with a wider LSTM (Net2WiderNet with zero outgoing weights, Chen et al. 2016).
+
+    Each new unit gets the input weights a fresh LSTM of the new width would draw, and every
+    weight reading a new unit (the recurrent ones, the second layer's input ones, the actor's
+    and the critic's) starts at zero, so the widened network computes exactly what the narrow one
+    did, and training can then use the new units. Gates are stacked (i, f, g, o) in blocks of H."""
+    old_h = net.cfg.hidden_size
+    if hidden_size <= old_h:
+        sys.exit(f"widen: --hidden-size must exceed the network's {old_h}")
+    cfg = dataclasses.replace(net.cfg, hidden_size=hidden_size, name=f"{net.cfg.name}-h{hidden_size}")
+    torch.manual_seed(seed)
+    wide = PointNavNet(cfg)
+    narrow_state, wide_state = net.state_dict(), wide.state_dict()
+    for name, w in wide_state.items():
+        old = narrow_state[name]
+        if name.startswith("rnn."):
+            gates_new, gates_old = w.view(4, hidden_size, *w.shape[1:]), old.view(4, old_h, *old.shape[1:])
+            if name.startswith(("rnn.weight_hh", "rnn.weight_ih_l1")):
+                gates_new[:, :, old_h:] = 0.0  # nothing reads a new unit yet
+                gates_new[:, :old_h, :old_h] = gates_old
+            else:
+                gates_new[:, :old_h, ...] = gates_old
+        elif name.startswith(("actor.weight", "critic.weight")):
+            w.zero_()
+            w[:, :old_h] = old
+        else:
+            w.copy_(old)
+    wide.load_state_dict(wide_state)
+    return wide.eval()
+
+
+@torch.no_grad()
+def widen(a: argparse.Namespace) -> None:
+    """Write the widened network, after checking it acts exactly as the narrow one on random inputs."""
+    net = load_inference(a.weights)
+    wide = widen_lstm(net, a.hidden_size, a.seed)
+    g = torch.Generator().manual_seed(a.seed)
+    t, n = 20, 4
+    size = net.cfg.encoder_input
+    depth = torch.rand(t * n, size, size, 1, generator=g)
+    goal = torch.rand(t * n, 2, generator=g) * torch.tensor([5.0, 3.0])
+    prev = torch.randint(0, 4, (t * n,), generator=g)
+    masks = torch.ones(t * n)
+    h0 = torch.randn(n, 2 * net.cfg.rnn_layers, net.cfg.hidden_size, generator=g) * 0.1
+    narrow_out = net.forward_sequence(depth, goal, prev, masks, h0)
+    wide_out = wide.forward_sequence(depth, goal, prev, masks, start_state(wide, h0, False))
+    gap = float((narrow_out.logits - wide_out.logits).abs().max())
+    if gap > 1e-5:
+        sys.exit(f"widen: the widened network's logits differ by {gap:.2e}; not written")
+    save_inference(a.out, wide, {"recipe": f"experiments/aggregated_dagger.py widen --hidden-size {a.hidden_size}",
+                                 "widened_from": str(a.weights)})
+    print(f"{a.out}: LSTM {net.cfg.hidden_size} -> {a.hidden_size}, "
+          f"{sum(q.numel() for q in wide.parameters())} parameters, logits differ by at most {gap:.1e}")
+
+
+@torch.no_grad()
+def holdout_accuracy(net, shards, zero_start: bool = False) -> dict[str, float]:
     """Argmax agreement with the labels, overall and with the goal within 30° of the heading."""
     if not shards:
         return {}
@@ -313,6 +386,7 @@ def holdout_accuracy(net, shards) -> dict[str, float]:
     for s in range(0, len(shards), 4):
         idx = [(k, e) for k in range(s, min(s + 4, len(shards))) for e in range(NUM_ENVS)]
         depth, goal, prev, masks, h0, labels, _ = batch(shards, idx)
+        h0 = start_state(net, h0, zero_start)
         ok = net.forward_sequence(depth, goal, prev, masks, h0).logits.argmax(-1) == labels
         hit += int(ok.sum())
         n += len(ok)
@@ -351,8 +425,22 @@ def fit(a: argparse.Namespace) -> None:
     weighted = sum(float(s["weight"].sum()) for s in train)
     print(f"train {len(train)} shards ({len(train) * NUM_ENVS * ROLLOUT_STEPS} samples, {weighted:.0f} with loss), "
           f"holdout {len(hold)} shards", flush=True)
-    net = load_inference(a.init)
+    if (a.init is None) == (a.scratch is None):
+        sys.exit("fit: give exactly one of --init WEIGHTS and --scratch CONFIG")
+    if a.scratch is not None and a.anchor:
+        sys.exit("fit: --anchor needs --init (a policy to stay near)")
+    if a.scratch is not None:
+        overrides = {k: v for k, v in (("hidden_size", a.hidden_size), ("base_planes", a.base_planes)) if v}
+        cfg = dataclasses.replace(NET_CONFIGS[a.scratch], **overrides)
+        if overrides:  # e.g. small-h256: a name that says which preset it departs from, and how
+            tags = {"hidden_size": "h", "base_planes": "p"}
+            cfg = dataclasses.replace(cfg, name=f"{a.scratch}-" + "-".join(f"{tags[k]}{v}" for k, v in overrides.items()))
+        net = PointNavNet(cfg)
+        print(f"from scratch: {cfg.name}, {sum(q.numel() for q in net.parameters())} parameters", flush=True)
+    else:
+        net = load_inference(a.init)
     anchor = load_inference(a.init).eval() if a.anchor else None
+    zero_start = a.scratch is not None or a.zero_start
     aux = AuxHeads(net.cfg.hidden_size, AuxConfig(weight=a.aux_weight)) if a.aux else None
     occupancy = nn.Sequential(nn.Linear(net.cfg.hidden_size, 128), nn.ReLU(),
                               nn.Linear(128, len(OCCUPANCY_RINGS) * OCCUPANCY_SECTORS)) if a.occupancy else None
@@ -366,7 +454,7 @@ def fit(a: argparse.Namespace) -> None:
             if a.train_only == "stop-logit":  # every trajectory is unchanged up to a STOP decision that changes
                 q.register_hook(lambda grad: torch.cat([grad[:1], torch.zeros_like(grad[1:])]))
     opt = torch.optim.Adam(params, lr=a.lr, eps=1e-5)
-    print("epoch 0", holdout_accuracy(net, hold), flush=True)
+    print("epoch 0", holdout_accuracy(net, hold, zero_start), flush=True)
     all_idx = [(s, e) for s in range(len(train)) for e in range(NUM_ENVS)]
     if a.own_good or a.near_goal is not None or a.near_people is not None or a.before_collision is not None:
         # most sequences carry no loss; skipped only then, so earlier fits reproduce
@@ -385,6 +473,7 @@ def fit(a: argparse.Namespace) -> None:
                 break
             idx = [all_idx[j] for j in perm[i:i + a.batch_seqs]]
             depth, goal, prev, masks, h0, labels, weight = batch(train, idx)
+            h0 = start_state(net, h0, zero_start)
             out = net.forward_sequence(depth, goal, prev, masks, h0)
             loss = weighted_mean(F.cross_entropy(out.logits, labels, reduction="none"), weight)
             if anchor is not None:  # elsewhere, stay the policy we started from: KL(π_init ‖ π)
@@ -416,7 +505,7 @@ def fit(a: argparse.Namespace) -> None:
                 run_loss = run_acc = 0.0
                 run_aux, aux_steps = {}, 0
             if step % steps_per_epoch == 0 or step == total:
-                print(f"epoch {step / steps_per_epoch:.2f}", holdout_accuracy(net, hold), flush=True)
+                print(f"epoch {step / steps_per_epoch:.2f}", holdout_accuracy(net, hold, zero_start), flush=True)
                 save_inference(a.out, net, {"recipe": "experiments/aggregated_dagger.py fit"})
 
 
@@ -448,8 +537,20 @@ def main() -> None:
     g.add_argument("--teacher-w-ps", type=float, default=3.0)
     g.add_argument("--teacher-w-prox", type=float, default=0.5)
     g.set_defaults(func=teacher_agreement)
+    w = sub.add_parser("widen", help="the same policy with a wider LSTM, to fit further")
+    w.add_argument("--weights", required=True, help="inference .safetensors to widen")
+    w.add_argument("--hidden-size", type=int, required=True)
+    w.add_argument("--out", required=True)
+    w.add_argument("--seed", type=int, default=0)
+    w.set_defaults(func=widen)
     f = sub.add_parser("fit", help="train on every shard collected so far")
-    f.add_argument("--init", required=True, help="starting weights (inference .safetensors)")
+    f.add_argument("--init", default=None, help="starting weights (inference .safetensors)")
+    f.add_argument("--scratch", choices=sorted(NET_CONFIGS), default=None,
+                   help="instead of --init: a fresh network of this preset (sequences start from a zero LSTM state)")
+    f.add_argument("--hidden-size", type=int, default=None, help="with --scratch: the LSTM width")
+    f.add_argument("--zero-start", action="store_true",
+                   help="start every sequence from a zero LSTM state (for a student of another lineage than the collectors)")
+    f.add_argument("--base-planes", type=int, default=None, help="with --scratch: the ResNet's base planes")
     f.add_argument("--data", nargs="*", default=[], help="shard directories to train on (every step's label counts)")
     f.add_argument("--far-only", nargs="*", default=[],
                    help="shard directories whose labels count only where the nearest person is --far-distance or more")
