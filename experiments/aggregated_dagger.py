@@ -441,6 +441,9 @@ def fit(a: argparse.Namespace) -> None:
         net = load_inference(a.init)
     anchor = load_inference(a.init).eval() if a.anchor else None
     zero_start = a.scratch is not None or a.zero_start
+    if zero_start:  # the stored states go unused, and may be of several widths: keep only their shape
+        for s in train + hold:
+            s["hidden0"] = s["hidden0"][..., :0]
     aux = AuxHeads(net.cfg.hidden_size, AuxConfig(weight=a.aux_weight)) if a.aux else None
     occupancy = nn.Sequential(nn.Linear(net.cfg.hidden_size, 128), nn.ReLU(),
                               nn.Linear(128, len(OCCUPANCY_RINGS) * OCCUPANCY_SECTORS)) if a.occupancy else None
