@@ -8,7 +8,6 @@ from gymnasium.utils.env_checker import check_env
 
 from huma.cli import main
 from huma.config import WorldConfig
-from huma.sim.generate import EpisodeGenerator
 from huma.sim.mapio import write_ros_map
 from huma.sim.render import DepthCamera
 from huma.sim.vector import BatchedEnv

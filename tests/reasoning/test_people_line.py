@@ -1,6 +1,5 @@
 """The tracked-people line of the prompt and the prompt card of a model directory."""
 
-import json
 import math
 
 import numpy as np

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from huma.actions import Action, last_action_from_obs
+from huma.actions import last_action_from_obs
 
 from huma.errors import HumaError
 from huma.reasoning.fuse import FuseConfig, fuse
