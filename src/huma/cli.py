@@ -136,7 +136,7 @@ def cmd_eval(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from huma.bench.compare import pair_rows, paired_differences, read_run
+    from huma.bench.compare import outcome_transitions, pair_rows, paired_differences, read_run
     from huma.bench.tables import markdown_table
 
     rows_a, rows_b = read_run(args.run_a), read_run(args.run_b)
@@ -153,6 +153,9 @@ def cmd_compare(args) -> int:
         row[interval] = f"[{row['low']:+.2f}, {row['high']:+.2f}]"
         row["P(A − B > 0)"] = row["share_above"]
     print(markdown_table(table, ["metric", "episodes", "A", "B", "A − B", interval, "P(A − B > 0)"]))
+    print("\nwhere the PSC difference comes from (its shares add up to A − B):")
+    print(markdown_table(outcome_transitions(pa, pb), ["A ended", "B ended", "episodes", "PSC A", "PSC B",
+                                                       "steps A", "steps B", "PSC share"]))
     return 0
 
 

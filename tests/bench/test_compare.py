@@ -5,14 +5,16 @@ import json
 import numpy as np
 import pytest
 
-from huma.bench.compare import pair_rows, paired_differences, read_run
+from huma.bench.compare import outcome_transitions, pair_rows, paired_differences, read_run
 from huma.cli import main
 from huma.errors import HumaError
 
 
-def rows(success, psc, prefix="e", per_scene=5):
+def rows(success, psc, prefix="e", per_scene=5, steps=None):
+    steps = steps or [50] * len(success)
     return [{"scene_id": f"s{i // per_scene}", "episode_id": f"{prefix}{i}", "success": s, "spl": 0.8 * s, "psc": p,
-             "human_collision": 1 - s, "method": "m"} for i, (s, p) in enumerate(zip(success, psc))]
+             "human_collision": 1 - s, "steps": n, "method": "m"}
+            for i, (s, p, n) in enumerate(zip(success, psc, steps))]
 
 
 def by_metric(table):
@@ -82,6 +84,21 @@ def test_psc_where_both_succeed_is_empty_when_no_episode_is_shared_success():
     assert both["PSC (both succeed)"]["episodes"] == 0 and np.isnan(both["PSC (both succeed)"]["A − B"])
 
 
+def test_outcome_transitions_split_the_psc_difference_exactly():
+    """Both collide twice (A lasting longer among people), A succeeds where B collides once."""
+    a = rows([0, 0, 1, 1, 1], [0.70, 0.80, 0.90, 0.95, 1.00], steps=[80, 60, 100, 40, 30])
+    b = rows([0, 0, 0, 1, 1], [0.90, 0.90, 0.85, 0.90, 1.00], steps=[30, 40, 20, 35, 30])
+    table = outcome_transitions(a, b)
+    assert [(r["A ended"], r["B ended"], r["episodes"]) for r in table] == [
+        ("success", "success", 2), ("human collision", "human collision", 2), ("success", "human collision", 1)]
+    collide = table[1]
+    assert collide["PSC A"] == pytest.approx(75.0) and collide["PSC B"] == pytest.approx(90.0)
+    assert collide["steps A"] == pytest.approx(70.0) and collide["steps B"] == pytest.approx(35.0)
+    assert collide["PSC share"] == pytest.approx(100 * (-0.2 - 0.1) / 5)
+    overall = by_metric(paired_differences(a, b, samples=200))["PSC"]["A − B"]
+    assert sum(r["PSC share"] for r in table) == pytest.approx(overall)
+
+
 def test_pairing_keeps_only_shared_episodes_in_order():
     a = rows([1, 0, 1], [1.0, 0.5, 0.9])
     b = list(reversed(rows([0, 0], [0.2, 0.3])))
@@ -114,5 +131,6 @@ def test_cli_compares_two_run_folders(tmp_path, capsys):
     assert "A = astar" in out and "B = orca" in out and "4 episodes on 1 scene, resampling scenes" in out and "95 % interval" in out
     assert "| SR | 4 | 75.00 | 50.00 | 25.00 |" in out
     assert "| PSC (both succeed) | 2 | 85.00 | 85.00 | 0.00 |" in out
+    assert "| success | human collision | 1 | 90.00 | 90.00 | 50.00 | 50.00 | 0.00 |" in out
     assert main(["compare", str(tmp_path / "astar"), str(tmp_path / "nothing")]) == 2
     assert "no episode rows" in capsys.readouterr().err

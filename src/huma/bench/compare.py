@@ -19,7 +19,8 @@ episode. A policy that walks into the first person it meets therefore ends its c
 after a short, mostly compliant approach, while one that survives the encounter adds every close
 step of it: on val the privileged teacher, which collides in 9 % of its episodes, keeps PSC 86.86
 against A*'s 89.78 with 56 % collisions. The table therefore adds a PSC row over only the
-episodes that both policies completed, where both ran to the goal through the same crowd.
+episodes that both policies completed, where both ran to the goal through the same crowd, and
+:func:`outcome_transitions` splits the PSC difference by how each run ended each episode.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import numpy as np
 
 from huma.bench.runner import RESULTS_FILE, read_rows
 from huma.errors import HumaError
-from huma.metrics import SUMMARY_KEYS
+from huma.metrics import OUTCOMES, SUMMARY_KEYS, outcome
 
 METRIC_NAMES = dict(zip(SUMMARY_KEYS, ("SR", "SPL", "PSC", "H-Coll")))
 UNITS = ("scene", "episode")
@@ -111,3 +112,29 @@ def _bootstrap_row(name: str, a: np.ndarray, b: np.ndarray, weight: np.ndarray, 
     mean = lambda x: float((x * weight).sum() / total)
     return {"metric": name, "episodes": int(total), "A": mean(a), "B": mean(b), "A − B": mean(a - b),
             "low": float(low), "high": float(high), "share_above": float(np.mean(b_all > 0))}
+
+
+def outcome_transitions(rows_a: list[dict], rows_b: list[dict]) -> list[dict]:
+    """Per pair of outcomes (A's, B's): episodes, both runs' mean PSC and steps, and its share of
+    the PSC difference.
+
+    ``PSC share`` is the group's Σ (PSC_A − PSC_B) over all paired episodes, in points, so the
+    shares add up to the PSC row of :func:`paired_differences`: it says whether a gap comes from
+    the episodes both finish, from those both collide in (where the one that lasts longer among
+    people keeps less), or from episodes that end differently. Groups are listed largest first.
+    """
+    n = len(rows_a)
+    groups: dict[tuple[str, str], list[tuple[dict, dict]]] = {}
+    for ra, rb in zip(rows_a, rows_b):
+        groups.setdefault((outcome(ra), outcome(rb)), []).append((ra, rb))
+    rank = {name: i for i, name in enumerate(OUTCOMES)}
+    table = []
+    for (oa, ob), pairs in sorted(groups.items(), key=lambda g: (-len(g[1]), rank[g[0][0]], rank[g[0][1]])):
+        psc_a = 100.0 * np.array([float(ra["psc"]) for ra, _ in pairs])
+        psc_b = 100.0 * np.array([float(rb["psc"]) for _, rb in pairs])
+        table.append({"A ended": oa, "B ended": ob, "episodes": len(pairs),
+                      "PSC A": float(psc_a.mean()), "PSC B": float(psc_b.mean()),
+                      "steps A": float(np.mean([float(ra["steps"]) for ra, _ in pairs])),
+                      "steps B": float(np.mean([float(rb["steps"]) for _, rb in pairs])),
+                      "PSC share": float((psc_a - psc_b).sum() / n)})
+    return table
