@@ -47,3 +47,16 @@ def test_register_functions_build_parsers():
     assert args.ppo_lr == 1e-3 and args.warmstart_steps == 5 and args.algorithm == "ppo"
     args = parser.parse_args(["train", "bc", "--run-dir", "r", "--dagger", "--expert", "astar"])
     assert args.algorithm == "bc" and args.dagger and args.expert == "astar"
+
+
+def test_hidden_size_overrides_the_presets_lstm_width(tmp_path, capsys):
+    run = tmp_path / "run"
+    argv = ["train", "bc", "--env", "toy", "--run-dir", str(run), "--num-envs", "2", "--num-steps", "8",
+            "--total-steps", "16", "--checkpoint-interval", "1", "--no-progress", "--device", "cpu",
+            "--hidden-size", "24"]
+    assert main(argv) == 0
+    out = tmp_path / "w.safetensors"
+    assert main(["rl", "export", str(run), str(out)]) == 0
+    assert ckpt.load_inference(out).cfg.hidden_size == 24
+    assert main(argv[:-1] + ["0", "--run-dir", str(tmp_path / "bad")]) == 2
+    assert "--hidden-size must be a positive number" in capsys.readouterr().err

@@ -39,6 +39,8 @@ def default_device() -> str:
 
 def _add_common(p: argparse.ArgumentParser, algorithm: str) -> None:
     p.add_argument("--config", choices=sorted(NET_CONFIGS), default="small", help="network preset")
+    p.add_argument("--hidden-size", type=int, default=None,
+                   help="LSTM units, overriding the preset's (small: 128, falcon: 512)")
     p.add_argument("--run-dir", type=Path, required=True, help="where checkpoints and logs go")
     p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in --run-dir")
     p.add_argument("--env", choices=("sim", "toy"), default="sim",
@@ -161,7 +163,7 @@ def config_from_args(args: argparse.Namespace, algorithm: str) -> TrainConfig:
                     trajectory="trajectory" not in off and "all" not in off)
     overrides = {k: v for k, v in vars(args).items() if k.startswith(("ppo_", "bc_")) and v is not None}
     episodes = "toy" if args.env == "toy" else args.episodes
-    cfg = TrainConfig(algorithm=algorithm, net=args.config, episodes=episodes, crowd=args.crowd,
+    cfg = TrainConfig(algorithm=algorithm, net=args.config, hidden_size=args.hidden_size, episodes=episodes, crowd=args.crowd,
                       humans=args.humans, step_preset=args.step_preset,
                       human_collision_penalty=args.human_collision_penalty, num_envs=args.num_envs, total_steps=args.total_steps,
                       seed=args.seed, checkpoint_interval=args.checkpoint_interval, sync_frac=args.sync_frac,

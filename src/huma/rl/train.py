@@ -37,7 +37,8 @@ from torch.distributions import Categorical
 
 from huma.config import RewardConfig
 from huma.errors import HumaError
-from huma.policies.rl import FUTURE_CORNERS, MAX_HUMANS, PAD_VALUE, AuxConfig, AuxHeads, PointNavNet, get_net_config
+from huma.policies.rl import (FUTURE_CORNERS, MAX_HUMANS, PAD_VALUE, AuxConfig, AuxHeads, NetConfig, PointNavNet,
+                             get_net_config)
 from huma.rl import checkpoint as ckpt
 from huma.rl.bc import BCConfig, BehaviourCloning, Expert, dagger_behaviour
 from huma.rl.ddppo import (DistContext, StragglerPreemption, all_reduce_gradients, all_reduce_mean,
@@ -66,6 +67,8 @@ class TrainConfig:
 
     algorithm: Literal["ppo", "bc"] = "ppo"
     net: str = "small"
+    hidden_size: int | None = None
+    """Override the preset's LSTM width (None: the preset's); the checkpoint records the result."""
     episodes: str = "train"
     """Episode set the simulator env draws from (recorded; the env is built by the caller)."""
     crowd: str = "falcon"
@@ -312,8 +315,18 @@ class RunLogger:
 # --------------------------------------------------------------------------------------------
 
 
+def net_config_of(cfg: TrainConfig) -> NetConfig:
+    """The run's network: its preset, with the LSTM width of ``hidden_size`` when that is set."""
+    preset = get_net_config(cfg.net)
+    if cfg.hidden_size is None:
+        return preset
+    if cfg.hidden_size < 1:
+        raise HumaError(f"--hidden-size must be a positive number of LSTM units, got {cfg.hidden_size}")
+    return replace(preset, hidden_size=cfg.hidden_size)
+
+
 def build_modules(cfg: TrainConfig) -> tuple[PointNavNet, AuxHeads | None]:
-    net = PointNavNet(get_net_config(cfg.net))
+    net = PointNavNet(net_config_of(cfg))
     aux = AuxHeads(net.cfg.hidden_size, cfg.aux) if cfg.aux.any else None
     return net, aux
 
