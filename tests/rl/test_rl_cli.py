@@ -4,6 +4,12 @@ from huma.rl import checkpoint as ckpt
 from huma.rl.cli import main, register, register_train
 
 
+def toy_run(algorithm, run, total_steps, *extra):
+    """A few seconds of training on the toy env, with checkpoints every update."""
+    return ["train", algorithm, "--env", "toy", "--run-dir", str(run), "--num-envs", "2", "--num-steps", "8",
+            "--total-steps", str(total_steps), "--checkpoint-interval", "1", "--no-progress", "--device", "cpu", *extra]
+
+
 def test_params_prints_both_presets(capsys):
     assert main(["rl", "params"]) == 0
     out = capsys.readouterr().out
@@ -13,10 +19,7 @@ def test_params_prints_both_presets(capsys):
 
 def test_train_bc_then_export_and_plot_on_the_toy_env(tmp_path, capsys):
     run = tmp_path / "run"
-    argv = ["train", "rl", "--env", "toy", "--run-dir", str(run), "--num-envs", "2", "--num-steps", "8",
-            "--total-steps", "32", "--bc-warmstart", "16", "--checkpoint-interval", "1", "--no-progress",
-            "--device", "cpu"]
-    assert main(argv) == 0
+    assert main(toy_run("rl", run, 32, "--bc-warmstart", "16")) == 0
     assert (run / "bc" / "final.safetensors").is_file() and (run / "final.safetensors").is_file()
     assert (run / "metrics.csv").read_text().startswith("update,env_steps")
     assert list((run / "tb").glob("events.out.tfevents.*"))
@@ -51,12 +54,9 @@ def test_register_functions_build_parsers():
 
 def test_hidden_size_overrides_the_presets_lstm_width(tmp_path, capsys):
     run = tmp_path / "run"
-    argv = ["train", "bc", "--env", "toy", "--run-dir", str(run), "--num-envs", "2", "--num-steps", "8",
-            "--total-steps", "16", "--checkpoint-interval", "1", "--no-progress", "--device", "cpu",
-            "--hidden-size", "24"]
-    assert main(argv) == 0
+    assert main(toy_run("bc", run, 16, "--hidden-size", "24")) == 0
     out = tmp_path / "w.safetensors"
     assert main(["rl", "export", str(run), str(out)]) == 0
     assert ckpt.load_inference(out).cfg.hidden_size == 24
-    assert main(argv[:-1] + ["0", "--run-dir", str(tmp_path / "bad")]) == 2
+    assert main(toy_run("bc", tmp_path / "bad", 16, "--hidden-size", "0")) == 2
     assert "--hidden-size must be a positive number" in capsys.readouterr().err
