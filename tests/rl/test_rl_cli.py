@@ -57,6 +57,7 @@ def test_hidden_size_overrides_the_presets_lstm_width(tmp_path, capsys):
     assert main(toy_run("bc", run, 16, "--hidden-size", "24")) == 0
     out = tmp_path / "w.safetensors"
     assert main(["rl", "export", str(run), str(out)]) == 0
-    assert ckpt.load_inference(out).cfg.hidden_size == 24
+    cfg = ckpt.load_inference(out).cfg
+    assert cfg.hidden_size == 24 and cfg.name == "small-h24"
     assert main(toy_run("bc", tmp_path / "bad", 16, "--hidden-size", "0")) == 2
     assert "--hidden-size must be a positive number" in capsys.readouterr().err

@@ -316,13 +316,14 @@ class RunLogger:
 
 
 def net_config_of(cfg: TrainConfig) -> NetConfig:
-    """The run's network: its preset, with the LSTM width of ``hidden_size`` when that is set."""
+    """The run's network: its preset, with the LSTM width of ``hidden_size`` when that is set
+    (named like ``small-h256``, as ``experiments/aggregated_dagger.py`` names its widened nets)."""
     preset = get_net_config(cfg.net)
     if cfg.hidden_size is None:
         return preset
     if cfg.hidden_size < 1:
         raise HumaError(f"--hidden-size must be a positive number of LSTM units, got {cfg.hidden_size}")
-    return replace(preset, hidden_size=cfg.hidden_size)
+    return replace(preset, hidden_size=cfg.hidden_size, name=f"{preset.name}-h{cfg.hidden_size}")
 
 
 def build_modules(cfg: TrainConfig) -> tuple[PointNavNet, AuxHeads | None]:
