@@ -64,6 +64,9 @@ def add_policy_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--escape-stuck", action="store_true",
                    help="RL: argmax, but sample 8 actions whenever the robot is stuck (a full circle in place "
                         "or 40 steps without getting closer to the goal)")
+    p.add_argument("--teacher", action="append", default=[], metavar="FIELD=VALUE",
+                   help="teacher/explorer: set a TeacherConfig field, e.g. w_ps=3 or actions=rl (the students' "
+                        "four actions); repeatable")
     p.add_argument("--reasoner", default=None, help="huma/vlm: teacher | transformers | openai | shipped")
     p.add_argument("--model", default=None, help="reasoner model directory or served model name")
     p.add_argument("--adapter", default=None, help="PEFT LoRA adapter directory")
@@ -87,6 +90,12 @@ def policy_spec_from_args(args):
     if args.escape_stuck and args.policy != "rl":
         raise HumaError(f"--escape-stuck applies to --policy rl only (the hybrid has its own stuck trigger), "
                         f"not {args.policy!r}")
+    if args.teacher:
+        if args.policy not in ("teacher", "explorer"):
+            raise HumaError(f"--teacher applies to --policy teacher or explorer, not {args.policy!r}")
+        from huma.policies.teacher import parse_teacher_overrides
+
+        kw.update(parse_teacher_overrides(args.teacher))
     if args.policy == "rl":
         if args.checkpoint:
             kw["checkpoint"] = args.checkpoint
@@ -144,7 +153,8 @@ def cmd_compare(args) -> int:
     if len(pa) < max(len(rows_a), len(rows_b)):
         print(f"compared on the {len(pa)} episodes both ran (A has {len(rows_a)}, B has {len(rows_b)})")
     table = paired_differences(pa, pb, samples=args.samples, level=args.level, seed=args.seed, unit=args.unit)
-    name = lambda rows, path: rows[0].get("method") or str(path)
+    def name(rows, path):
+        return rows[0].get("method") or str(path)
     scenes = len({r["scene_id"] for r in pa})
     print(f"A = {name(pa, args.run_a)} ({args.run_a}), B = {name(pb, args.run_b)} ({args.run_b}), "
           f"{len(pa)} episodes on {scenes} scene{'s' * (scenes != 1)}, resampling {args.unit}s")

@@ -35,7 +35,7 @@ past with no collision margin (but never closer than the 0.55 m contact distance
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 from numba import njit
@@ -78,6 +78,30 @@ class TeacherConfig:
     # a labeller limited to the people a depth-only student can have observed.
     people: str = "all"
     memory_steps: int = 20
+
+
+def parse_teacher_overrides(pairs: list[str]) -> dict:
+    """``["w_ps=3", "actions=rl"]`` -> ``{"w_ps": 3.0, "actions": "rl"}``: ``huma eval --teacher``.
+
+    Each value takes the type of the field's default, so a labelling variant studied in docs/rl.md
+    (politer weights, the students' four actions, a teacher that knows only the people it saw) is
+    one command; an unknown field or a value of the wrong type is a one-line error naming both.
+    """
+    known = {f.name: type(f.default) for f in fields(TeacherConfig)}
+    out: dict = {}
+    for pair in pairs:
+        key, sep, text = pair.partition("=")
+        if not sep or not key:
+            raise HumaError(f"--teacher {pair!r}: expected FIELD=VALUE, e.g. w_ps=3")
+        if key not in known:
+            raise HumaError(f"--teacher {pair!r}: unknown TeacherConfig field {key!r}; expected one of "
+                            f"{', '.join(sorted(known))}")
+        try:
+            out[key] = known[key](text)
+        except ValueError:
+            kind = {int: "an integer", float: "a number"}.get(known[key], "a string")
+            raise HumaError(f"--teacher {pair!r}: {key} takes {kind}, got {text!r}") from None
+    return out
 
 
 def candidate_sequences(horizon: int, allow_wait: bool) -> np.ndarray:
@@ -171,6 +195,8 @@ class TeacherPolicy(AStarPolicy):
         self.config = config or TeacherConfig(**overrides)
         if self.config.people not in ("all", "seen"):
             raise HumaError(f"TeacherConfig.people must be 'all' or 'seen', got {self.config.people!r}")
+        if self.config.actions not in ("all", "rl"):
+            raise HumaError(f"TeacherConfig.actions must be 'all' or 'rl', got {self.config.actions!r}")
         self.seqs = candidate_sequences(self.config.horizon, self.config.actions == "all")
         self.reset({})
 
