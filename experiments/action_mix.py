@@ -63,7 +63,8 @@ def main() -> None:
     for policy in a.policy:
         with Pool(a.workers, initializer=_start, initargs=(policy, a.episodes)) as pool:
             out = pool.map(count_actions, todo, chunksize=4)
-        mean = lambda k: float(np.mean([o[k] for o in out]))
+        def mean(k):
+            return float(np.mean([o[k] for o in out]))
         print(f"| {policy} | {sum(o['success'] for o in out)} | {mean('steps'):.1f} | {mean('forward'):.1f} | "
               f"{mean('turns'):.1f} | {mean('reversals'):.2f} |")
 

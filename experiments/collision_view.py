@@ -77,7 +77,8 @@ def main() -> None:
     with Pool(a.workers, initializer=_init, initargs=(a.weights, a.episodes)) as pool:
         out = [o for o in pool.map(replay, todo) if o is not None]
     n = max(len(out), 1)
-    mean = lambda k: float(np.mean([o[k] for o in out]))
+    def mean(k):
+        return float(np.mean([o[k] for o in out]))
     print(f"{len(out)} of {len(todo)} collisions replayed; over the last {LAST_STEPS} steps before contact:")
     print(f"  the person was in the 90° view at some step: {sum(o['seen_any'] for o in out) / n:.2f}, "
           f"at the last step: {sum(o['seen_last'] for o in out) / n:.2f}")

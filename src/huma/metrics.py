@@ -125,7 +125,8 @@ def aggregate(rows: list[dict]) -> dict:
     """Mean SR, SPL, PSC and H-Coll (in %), like Falcon's ``result.json``, plus counts."""
     if not rows:
         return {"episodes": 0, "SR": float("nan"), "SPL": float("nan"), "PSC": float("nan"), "H-Coll": float("nan")}
-    mean = lambda k: 100.0 * float(np.mean([float(r[k]) for r in rows]))  # noqa: E731
+    def mean(k):
+        return 100.0 * float(np.mean([float(r[k]) for r in rows]))
     return {
         "episodes": len(rows),
         "SR": mean("success"),

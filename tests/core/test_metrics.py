@@ -77,8 +77,8 @@ def test_aggregate_is_percent():
 
 
 def test_outcome_breakdown_groups_psc_and_steps_by_how_episodes_ended():
-    row = lambda success, coll, stop, p, steps: dict(success=success, human_collision=coll, stop_called=stop,  # noqa: E731
-                                                     psc=p, steps=steps)
+    def row(success, coll, stop, p, steps):
+        return dict(success=success, human_collision=coll, stop_called=stop, psc=p, steps=steps)
     rows = [row(True, False, True, 1.0, 40), row(False, True, False, 0.5, 20), row(False, True, False, 0.7, 30),
             row(False, False, False, 0.9, 500)]
     table = outcome_breakdown(rows)

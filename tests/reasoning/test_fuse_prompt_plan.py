@@ -52,7 +52,8 @@ def test_arrow_is_green_and_leans_toward_goal_side():
     depth = np.full((64, 64), 0.5, np.float32)  # flat: no edges, uniform colour
     left = fuse(depth, np.array([5.0, math.pi / 4]))
     right = fuse(depth, np.array([5.0, -math.pi / 4]))
-    green = lambda img: (img[:, :, 1] > 200) & (img[:, :, 0] < 80) & (img[:, :, 2] < 80)
+    def green(img):
+        return (img[:, :, 1] > 200) & (img[:, :, 0] < 80) & (img[:, :, 2] < 80)
     cols_left = np.nonzero(green(left))[1]
     cols_right = np.nonzero(green(right))[1]
     assert cols_left.size > 20 and cols_right.size > 20

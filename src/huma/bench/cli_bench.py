@@ -144,7 +144,8 @@ def settings_from_args(args, out: Path) -> BenchSettings:
         for key in ("model", "adapter", "base_url"):
             if getattr(args, key) is not None:
                 reasoner[key] = getattr(args, key)
-    pick = lambda given, full, q: given if given is not None else (q if quick else full)  # noqa: E731
+    def pick(given, full, q):
+        return given if given is not None else (q if quick else full)
     return BenchSettings(
         sets=tuple(sets),
         fast_policy=args.fast_policy,

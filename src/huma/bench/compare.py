@@ -50,7 +50,8 @@ def read_run(path: str | Path) -> list[dict]:
 
 def pair_rows(rows_a: list[dict], rows_b: list[dict]) -> tuple[list[dict], list[dict]]:
     """The rows of both runs on the episodes they share, in the same order."""
-    key = lambda r: (r["scene_id"], r["episode_id"])
+    def key(r):
+        return (r["scene_id"], r["episode_id"])
     by_b = {key(r): r for r in rows_b}
     shared = [r for r in rows_a if key(r) in by_b]
     if not shared:
@@ -80,7 +81,8 @@ def paired_differences(rows_a: list[dict], rows_b: list[dict], samples: int = 10
     _, member = np.unique(np.array(groups, dtype=object).astype(str), return_inverse=True)
     draws = [rng.integers(0, int(member.max()) + 1, size=(min(CHUNK, samples - start), int(member.max()) + 1))
              for start in range(0, samples, CHUNK)]
-    column = lambda rows, k: 100.0 * np.array([float(r[k]) for r in rows])
+    def column(rows, k):
+        return 100.0 * np.array([float(r[k]) for r in rows])
     everywhere = np.ones(len(rows_a))
     both_succeed = (column(rows_a, "success") > 0) & (column(rows_b, "success") > 0)
     rows = [(METRIC_NAMES[k], column(rows_a, k), column(rows_b, k), everywhere) for k in SUMMARY_KEYS]
@@ -109,7 +111,8 @@ def _bootstrap_row(name: str, a: np.ndarray, b: np.ndarray, weight: np.ndarray, 
         return {"metric": name, "episodes": 0, "A": nan, "B": nan, "A − B": nan, "low": nan, "high": nan,
                 "share_above": nan}
     low, high = np.quantile(b_all, [(1 - level) / 2, (1 + level) / 2])
-    mean = lambda x: float((x * weight).sum() / total)
+    def mean(x):
+        return float((x * weight).sum() / total)
     return {"metric": name, "episodes": int(total), "A": mean(a), "B": mean(b), "A − B": mean(a - b),
             "low": float(low), "high": float(high), "share_above": float(np.mean(b_all > 0))}
 
