@@ -29,9 +29,7 @@ def summary_of(folder: str) -> dict:
 
 
 def plot(lines: list[list[str]], references: list[list[str]], title: str, out: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
+    from huma.bench.plots import save_figure  # sets the Agg backend before pyplot loads
     import matplotlib.pyplot as plt
 
     names = list(dict.fromkeys(name for name, _, _ in lines))
@@ -57,10 +55,7 @@ def plot(lines: list[list[str]], references: list[list[str]], title: str, out: P
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    return out
+    return save_figure(fig, out)
 
 
 def main() -> None:

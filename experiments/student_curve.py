@@ -42,9 +42,7 @@ def read_points(path: Path) -> list[dict]:
 
 
 def plot(rows: list[dict], out: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
+    from huma.bench.plots import save_figure  # sets the Agg backend before pyplot loads
     import matplotlib.pyplot as plt
 
     astar = next((r for r in rows if r["name"] == "astar"), None)
@@ -69,10 +67,7 @@ def plot(rows: list[dict], out: Path) -> Path:
     ax.set_title("Selection set (300 episodes, argmax): every student against A*", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="lower left")
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    return out
+    return save_figure(fig, out)
 
 
 def main() -> None:

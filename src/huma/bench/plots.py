@@ -10,6 +10,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
+def save_figure(fig, path: Path, dpi: int = 120) -> Path:
+    """Lay the figure out, write it as a PNG (creating the folder) and free it."""
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def plot_theta(rows: list[dict], path: Path) -> Path:
     """SR and H-Coll against the share of VLM-controlled steps, one point per θ."""
     fig, ax = plt.subplots(figsize=(5.0, 3.6), dpi=120)
@@ -23,10 +32,7 @@ def plot_theta(rows: list[dict], path: Path) -> Path:
     ax.set_title("PSC_W threshold θ")
     ax.grid(alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_timing(rows: list[dict], path: Path) -> Path:
@@ -40,7 +46,4 @@ def plot_timing(rows: list[dict], path: Path) -> Path:
     ax.set_ylabel("%")
     ax.set_title("Time mode during VLM inference")
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
