@@ -3,7 +3,7 @@
 A student whose SPL is far under A*'s on the episodes both finish either takes a longer route
 (more FORWARD steps) or dithers on the spot (turns, and LEFT straight after RIGHT or back). The
 first is a navigation gap, the second an argmax cycle; the two call for different fixes.
-Results and the command: docs/rl.md, "Is the 128-unit LSTM too small?".
+Results and the command: docs/rl-experiments.md, "Is the 128-unit LSTM too small?".
 
     python experiments/action_mix.py --run-a DIR_A --run-b DIR_B --episodes SET \
         --policy rl:WEIGHTS --policy astar --policy teacher

@@ -13,7 +13,7 @@ the student to all of them for several epochs, once per iteration:
 
 The fit step reuses each sample ~10 times per iteration at ~4,500 samples/s on two AMD cores,
 where the simulator labels ~350 samples/s per core, so labels are no longer the bottleneck.
-Results and the exact commands: docs/rl.md, "DAgger with dataset aggregation".
+Results and the exact commands: docs/rl-experiments.md, "DAgger with dataset aggregation".
 
     python experiments/aggregated_dagger.py collect --weights W --episodes E --out DIR --seed S [--privileged]
     python experiments/aggregated_dagger.py fit (--init W | --scratch small [--hidden-size N]) [--data DIR...] [--far-only DIR...] \

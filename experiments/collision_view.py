@@ -3,7 +3,7 @@ person it touched was in the camera's view in the steps before contact.
 
 A depth-only policy can only dodge what its camera shows; the teacher, which knows every
 path, dodges the rest. This measures how much of a student's H-Coll is of the second kind.
-Results and the command: docs/rl.md, "Who walks into whom".
+Results and the command: docs/rl-experiments.md, "Who walks into whom".
 
     python experiments/collision_view.py --weights W --episodes SET --run DIR_OF_AN_EVAL_OF_W
 """

@@ -11,7 +11,7 @@ collected with ``aggregated_dagger.py collect --privileged``, and reports the he
   memory can know.
 
 If the encoder scores under the raw image, training has taught it to drop what makes a person
-a person. Results and the command: docs/rl.md, "Does the student see people?".
+a person. Results and the command: docs/rl-experiments.md, "Does the student see people?".
 
     python experiments/people_probe.py --weights W --train runs/agg/q_a --test runs/agg/q_b --shards 25
 """

@@ -4,7 +4,7 @@ Each ``--line NAME ALPHA DIR`` is one ``huma eval --out DIR`` folder (its ``epis
 the average at ``α``; runs with the same NAME (an episode set) form one line. Each
 ``--reference NAME LABEL DIR`` is drawn as a dashed level in NAME's colour (A* for the quality
 target of issue 3: SR above A*'s, PSC at least A*'s, H-Coll below A*'s). Results and the
-command: docs/rl.md, "Averaging weights along one lineage".
+command: docs/rl-experiments.md, "Averaging weights along one lineage".
 
     python experiments/soup_frontier.py --line val 0.6 DIR ... --reference val astar DIR --out PNG
 """

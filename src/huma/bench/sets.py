@@ -4,7 +4,7 @@
   100000–100029 (never used for training), homes and offices mixed.
 * ``test`` — a held-out check set built the same way on layouts with seeds 300000–300029: it
   chooses nothing (no checkpoint, threshold or setting is picked on it), so its margins are not
-  inflated by the choices made on ``val`` (docs/rl.md, "A second check set").
+  inflated by the choices made on ``val`` (docs/rl-experiments.md, "A second check set").
 * ``train`` — the training split: layouts with seeds 0–99 999 (``train`` ships 2,000 episodes on
   seeds 0–199; ``huma episodes generate --procedural`` makes more).
 * ``smoke`` — 6 short episodes on 2 layouts, for the demo, CI and quick checks.

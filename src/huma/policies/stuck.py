@@ -7,7 +7,7 @@ Stuck means either of (each optional):
   ``steps`` steps (40 = 10 s at dt = 0.25 s).
 
 A recurrent policy taking its argmax can lock into a cycle, turning on the spot or circling a
-room until the episode times out (docs/rl.md). The hybrid asks its reasoner then
+room until the episode times out (docs/rl-experiments.md). The hybrid asks its reasoner then
 (``huma.policies.huma``), and the RL policy can sample its way out (``RLPolicy(escape_stuck=...)``).
 """
 

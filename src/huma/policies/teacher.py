@@ -59,7 +59,7 @@ class TeacherConfig:
     # Metres added to the collision margin per horizon step: the predicted positions further ahead
     # are trusted less, so the plan keeps out of where a person may be in a second or two rather
     # than turning in place and counting on them to pass (a student that cannot predict them is
-    # bumped doing that; docs/rl.md, "Who walks into whom"). 0 (off) for the recorded rows.
+    # bumped doing that; docs/rl-experiments.md, "Who walks into whom"). 0 (off) for the recorded rows.
     margin_growth: float = 0.0
     w_wall: float = 0.05
     gamma: float = 0.9
@@ -83,7 +83,7 @@ class TeacherConfig:
 def parse_teacher_overrides(pairs: list[str]) -> dict:
     """``["w_ps=3", "actions=rl"]`` -> ``{"w_ps": 3.0, "actions": "rl"}``: ``huma eval --teacher``.
 
-    Each value takes the type of the field's default, so a labelling variant studied in docs/rl.md
+    Each value takes the type of the field's default, so a labelling variant studied in docs/rl-experiments.md
     (politer weights, the students' four actions, a teacher that knows only the people it saw) is
     one command; an unknown field or a value of the wrong type is a one-line error naming both.
     """

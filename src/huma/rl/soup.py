@@ -1,7 +1,7 @@
 """Weight-space averaging of policies fine-tuned from one another (``huma rl soup``).
 
 Two networks of the same lineage, one fine-tuned from the other (the shipped weights and a
-DAgger student grown from them, docs/rl.md), usually sit in one basin of the loss, so the
+DAgger student grown from them, docs/rl-experiments.md), usually sit in one basin of the loss, so the
 points on the line between them are working policies too. Averaging their weights,
 
     θ = Σ_i c_i · θ_i,   c_i ≥ 0,   Σ_i c_i = 1,
@@ -10,7 +10,7 @@ is "robust fine-tuning" by weight-space ensembling (WiSE-FT, Wortsman et al., 20
 networks and a "model soup" for more. It costs no training, and the result is one ordinary
 ``small`` network: the same inference cost, the same checkpoint format. For networks trained
 from different initialisations the average is meaningless, and nothing here can detect that,
-so the command is for one lineage only (docs/rl.md says which checkpoints qualify).
+so the command is for one lineage only (docs/rl-experiments.md says which checkpoints qualify).
 """
 
 from __future__ import annotations
