@@ -82,6 +82,30 @@ class RewardConfig:
     social_gate_goal_distance: float = 2.0
 
 
+def parse_field_overrides(pairs: list[str], cls: type, flag: str, example: str) -> dict:
+    """``["w_ps=3", "actions=rl"]`` -> ``{"w_ps": 3.0, "actions": "rl"}`` for the dataclass ``cls``.
+
+    Each value takes the type of the field's default, so a variant of a config is one command
+    line (``huma eval --teacher``, ``huma train rl --reward``); an unknown field or a value of the
+    wrong type is a one-line error naming the flag, the pair and the field.
+    """
+    known = {f.name: type(f.default) for f in fields(cls)}
+    out: dict = {}
+    for pair in pairs:
+        key, sep, text = pair.partition("=")
+        if not sep or not key:
+            raise HumaError(f"{flag} {pair!r}: expected FIELD=VALUE, e.g. {example}")
+        if key not in known:
+            raise HumaError(f"{flag} {pair!r}: unknown {cls.__name__} field {key!r}; expected one of "
+                            f"{', '.join(sorted(known))}")
+        try:
+            out[key] = known[key](text)
+        except ValueError:
+            kind = {int: "an integer", float: "a number"}.get(known[key], "a string")
+            raise HumaError(f"{flag} {pair!r}: {key} takes {kind}, got {text!r}") from None
+    return out
+
+
 @dataclass(frozen=True)
 class WorldConfig:
     """Everything that defines how one world steps (robot, crowd, sensors, episode rules)."""

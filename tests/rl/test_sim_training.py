@@ -80,3 +80,23 @@ def test_policy_expert_passes_cost_weights_to_every_teacher_and_labels_with_them
     obs, infos = envs.reset(seed=0)
     labels = polite(obs, infos, np.full(2, -1))
     assert all(int(a) in {int(x) for x in RL_ACTIONS} for a in labels)
+
+
+def test_reward_overrides_reach_every_world_and_bad_ones_are_refused(tmp_path):
+    from huma.errors import HumaError
+    from huma.cli import build_parser
+    from huma.rl.cli import config_from_args
+
+    argv = ["train", "rl", "--run-dir", str(tmp_path), "--reward", "proximity=0.05", "--reward", "proximity_range=1"]
+    cfg = config_from_args(build_parser().parse_args(argv), "ppo")
+    assert cfg.reward == {"proximity": 0.05, "proximity_range": 1.0}
+    assert cfg.flat()["reward.proximity"] == 0.05 and "reward.proximity" not in TrainConfig().flat()
+    envs, _ = make_sim_envs("smoke", 2, seed=0, reward_overrides=cfg.reward)
+    assert {(e.config.reward.proximity, e.config.reward.proximity_range) for e in envs.envs} == {(0.05, 1.0)}
+    assert {e.config.reward.human_collision for e in envs.envs} == {0.015}
+    with pytest.raises(HumaError, match="--reward 'proximty=1': unknown RewardConfig field 'proximty'"):
+        config_from_args(build_parser().parse_args(["train", "rl", "--run-dir", "x", "--reward", "proximty=1"]), "ppo")
+    with pytest.raises(HumaError, match="human_collision_penalty"):
+        make_sim_envs("smoke", 1, seed=0, reward_overrides={"human_collision": 1.0})
+    with pytest.raises(HumaError, match="proximity must be a finite number >= 0"):
+        make_sim_envs("smoke", 1, seed=0, reward_overrides={"proximity": -0.1})

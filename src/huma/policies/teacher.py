@@ -35,12 +35,13 @@ past with no collision margin (but never closer than the 0.55 m contact distance
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numba import njit
 
 from huma.actions import Action, last_action_from_obs
+from huma.config import parse_field_overrides
 from huma.errors import HumaError
 from huma.policies.astar import AStarPolicy, next_path_point
 from huma.sim import geodesic
@@ -83,25 +84,10 @@ class TeacherConfig:
 def parse_teacher_overrides(pairs: list[str]) -> dict:
     """``["w_ps=3", "actions=rl"]`` -> ``{"w_ps": 3.0, "actions": "rl"}``: ``huma eval --teacher``.
 
-    Each value takes the type of the field's default, so a labelling variant studied in docs/rl-experiments.md
-    (politer weights, the students' four actions, a teacher that knows only the people it saw) is
-    one command; an unknown field or a value of the wrong type is a one-line error naming both.
+    A labelling variant studied in docs/rl-experiments.md (politer weights, the students' four
+    actions, a teacher that knows only the people it saw) is then one command.
     """
-    known = {f.name: type(f.default) for f in fields(TeacherConfig)}
-    out: dict = {}
-    for pair in pairs:
-        key, sep, text = pair.partition("=")
-        if not sep or not key:
-            raise HumaError(f"--teacher {pair!r}: expected FIELD=VALUE, e.g. w_ps=3")
-        if key not in known:
-            raise HumaError(f"--teacher {pair!r}: unknown TeacherConfig field {key!r}; expected one of "
-                            f"{', '.join(sorted(known))}")
-        try:
-            out[key] = known[key](text)
-        except ValueError:
-            kind = {int: "an integer", float: "a number"}.get(known[key], "a string")
-            raise HumaError(f"--teacher {pair!r}: {key} takes {kind}, got {text!r}") from None
-    return out
+    return parse_field_overrides(pairs, TeacherConfig, "--teacher", "w_ps=3")
 
 
 def candidate_sequences(horizon: int, allow_wait: bool) -> np.ndarray:

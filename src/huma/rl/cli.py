@@ -22,7 +22,7 @@ from pathlib import Path
 
 import torch
 
-from huma.config import RewardConfig
+from huma.config import RewardConfig, parse_field_overrides
 from huma.errors import HumaError
 from huma.policies.rl import AuxConfig, NET_CONFIGS, parameter_table
 from huma.rl.bc import STUDENT_ACTIONS, BCConfig
@@ -52,6 +52,9 @@ def _add_common(p: argparse.ArgumentParser, algorithm: str) -> None:
     p.add_argument("--step-preset", default="classic", help="step-size preset for --env sim (classic|falcon)")
     p.add_argument("--human-collision-penalty", type=float, default=RewardConfig.human_collision,
                    help="social reward's charge for a human collision (default: Falcon's 0.015)")
+    p.add_argument("--reward", action="append", default=[], metavar="FIELD=VALUE",
+                   help="set another RewardConfig field of the social reward, e.g. proximity=0.05 "
+                        "(repeatable; default: Falcon's values)")
     p.add_argument("--num-envs", type=int, default=16, help="envs per process")
     p.add_argument("--total-steps", type=int, default=TrainConfig.total_steps, help="env steps over all processes")
     p.add_argument("--seed", type=int, default=0)
@@ -165,7 +168,9 @@ def config_from_args(args: argparse.Namespace, algorithm: str) -> TrainConfig:
     episodes = "toy" if args.env == "toy" else args.episodes
     cfg = TrainConfig(algorithm=algorithm, net=args.config, hidden_size=args.hidden_size, episodes=episodes, crowd=args.crowd,
                       humans=args.humans, step_preset=args.step_preset,
-                      human_collision_penalty=args.human_collision_penalty, num_envs=args.num_envs, total_steps=args.total_steps,
+                      human_collision_penalty=args.human_collision_penalty,
+                      reward=parse_field_overrides(args.reward, RewardConfig, "--reward", "proximity=0.05"),
+                      num_envs=args.num_envs, total_steps=args.total_steps,
                       seed=args.seed, checkpoint_interval=args.checkpoint_interval, sync_frac=args.sync_frac,
                       init_from=args.init_from, reset_critic=args.reset_critic, aux=aux)
     cfg = with_overrides(cfg, **overrides)
@@ -185,7 +190,8 @@ def make_envs(args: argparse.Namespace, cfg: TrainConfig, rank: int):
 
     return make_sim_envs(args.episodes, cfg.num_envs, seed=cfg.seed + 1000 * rank, crowd=args.crowd,
                          step_preset=args.step_preset, expert=args.expert if cfg.needs_expert else None,
-                         humans=cfg.humans, human_collision_penalty=cfg.human_collision_penalty)
+                         humans=cfg.humans, human_collision_penalty=cfg.human_collision_penalty,
+                         reward_overrides=cfg.reward)
 
 
 def run_train(args: argparse.Namespace) -> int:
