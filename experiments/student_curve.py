@@ -1,8 +1,8 @@
 """Plot SR against PSC for every RL student scored on the 300-episode selection set.
 
 The points are the selection-set rows of docs/rl-experiments.md (each row names its section in
-the CSV's last column), all with the argmax: the students, the PPO runs, the four-action labellers they imitate
-and A*. The shaded corner is where the quality target of issue 3 would hold on this set (SR above
+the CSV's last column), all with the argmax: the students, the PPO runs, the four-action
+labellers they imitate and A*. The shaded corner is where the quality target of issue 3 would hold on this set (SR above
 A*'s, PSC at least A*'s); the H-Coll target (below A*'s 59.67) holds for every point here.
 
     python experiments/student_curve.py --out docs/rl_student_curve.png

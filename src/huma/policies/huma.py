@@ -11,9 +11,9 @@ Every step (paper section 3):
    ``stuck_turns`` times in a row (36 × 10° = a full circle), or the point-goal distance has
    not come 5 cm below its minimum so far for ``stuck_steps`` steps (40 = 10 s). The RL
    policy times out on a quarter of the val episodes, turning on the spot or circling a room
-   (docs/rl-experiments.md), and being stuck is a moment that matters as much as a close person. Such a
-   plan is not dropped by the recovery rule (no person is involved), and the stuck counters
-   start again from zero;
+   (docs/rl-experiments.md), and being stuck is a moment that matters as much as a close
+   person. Such a plan is not dropped by the recovery rule (no person is involved), and the
+   stuck counters start again from zero;
 4. the plan is executed from the queue (``huma.policies.plan_queue``: recovery / unsafe /
    exhausted drops, the STOP rule); otherwise the fast policy's action is executed.
 

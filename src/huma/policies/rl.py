@@ -567,7 +567,8 @@ class RLPolicy:
     ``deterministic=False`` samples actions, as Falcon's evaluator does; ``True`` takes the argmax.
     ``escape_stuck`` (a :class:`~huma.policies.stuck.StuckConfig`, argmax only) samples the next
     ``ESCAPE_STEPS`` actions whenever the robot is stuck: an argmax policy can lock into turning
-    on the spot or circling for the rest of an episode, which a few samples break (docs/rl-experiments.md).
+    on the spot or circling for the rest of an episode, which a few samples break
+    (docs/rl-experiments.md).
     The policy keeps its LSTM state and previous action between ``act`` calls; ``reset`` starts a
     new episode (start token, zero state) and reseeds the sampler from the episode, so sampled
     runs do not depend on which worker ran which episode.

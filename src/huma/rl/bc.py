@@ -10,8 +10,8 @@ learns to recover from its own mistakes.
 The student's own action is a sample from its softmax (``student_action="sample"``) or its
 argmax (``"argmax"``). DAgger's guarantee is about the states of the policy that is deployed,
 and huma evaluates the argmax by default: an argmax policy can lock itself into a cycle that a
-sampling one leaves after a few steps (turning in place for the whole episode, docs/rl-experiments.md), and
-only argmax rollouts visit those states and get them relabelled.
+sampling one leaves after a few steps (turning in place for the whole episode,
+docs/rl-experiments.md), and only argmax rollouts visit those states and get them relabelled.
 
 The loss, per minibatch of whole sequences:
 

@@ -67,17 +67,16 @@ def make_sim_envs(episodes: str, num_envs: int, seed: int, crowd: str = "falcon"
     from huma.bench.sets import load_episode_set
     from huma.config import make_world_config
 
-    if not (human_collision_penalty >= 0 and np.isfinite(human_collision_penalty)):
-        raise HumaError(f"human_collision_penalty must be a finite number >= 0, got {human_collision_penalty!r}")
-    reward_overrides = dict(reward_overrides or {})
-    if "human_collision" in reward_overrides:
+    if "human_collision" in (reward_overrides or {}):
         raise HumaError("reward override human_collision: set it with human_collision_penalty "
                         "(--human-collision-penalty)")
-    for key, value in reward_overrides.items():
+    charges = {"human_collision": float(human_collision_penalty), **(reward_overrides or {})}
+    for key, value in charges.items():
         if isinstance(value, float) and not (value >= 0 and np.isfinite(value)):
-            raise HumaError(f"reward override {key} must be a finite number >= 0, got {value!r}")
+            name = "human_collision_penalty" if key == "human_collision" else f"reward override {key}"
+            raise HumaError(f"{name} must be a finite number >= 0, got {value!r}")
     episode_list = load_episode_set(episodes, humans=humans)
-    reward = replace(RewardConfig(), human_collision=float(human_collision_penalty), **reward_overrides)
+    reward = replace(RewardConfig(), **charges)
     config = make_world_config(step_preset=step_preset, crowd_preset=crowd, reward=reward)
     envs = SeededBatchedEnv(num_envs, episode_list, config, seed=seed, privileged_state=expert is not None)
     return envs, (PolicyExpert(envs, expert, **(expert_overrides or {})) if expert else None)
