@@ -100,3 +100,27 @@ def test_reward_overrides_reach_every_world_and_bad_ones_are_refused(tmp_path):
         make_sim_envs("smoke", 1, seed=0, reward_overrides={"human_collision": 1.0})
     with pytest.raises(HumaError, match="proximity must be a finite number >= 0"):
         make_sim_envs("smoke", 1, seed=0, reward_overrides={"proximity": -0.1})
+
+
+def test_teacher_fields_reach_the_training_expert_and_misuse_is_refused(tmp_path):
+    from huma.cli import build_parser
+    from huma.errors import HumaError
+    from huma.rl.cli import config_from_args, make_envs
+
+    def parse(*extra):
+        return build_parser().parse_args(["train", "bc", "--run-dir", str(tmp_path), "--episodes", "smoke",
+                                          "--num-envs", "2", *extra])
+
+    args = parse("--teacher", "w_ps=3", "--teacher", "w_prox=0.5")
+    cfg = config_from_args(args, "bc")
+    assert cfg.teacher == {"w_ps": 3.0, "w_prox": 0.5} and cfg.flat()["teacher.w_ps"] == 3.0
+    _, expert = make_envs(args, cfg, rank=0)
+    assert {(p.config.w_ps, p.config.w_prox, p.config.actions) for p in expert.policies} == {(3.0, 0.5, "rl")}
+    for extra, words in [(("--expert", "astar", "--teacher", "w_ps=3"), "not 'astar'"),
+                         (("--teacher", "actions=all"), "four actions"),
+                         (("--teacher", "wps=3"), "unknown TeacherConfig field 'wps'")]:
+        with pytest.raises(HumaError, match=words):
+            config_from_args(parse(*extra), "bc")
+    ppo = build_parser().parse_args(["train", "rl", "--run-dir", str(tmp_path), "--teacher", "w_ps=3"])
+    with pytest.raises(HumaError, match="not None"):
+        config_from_args(ppo, "ppo")

@@ -75,6 +75,9 @@ def _add_common(p: argparse.ArgumentParser, algorithm: str) -> None:
                        default=None, help=f"BC {name} (default {getattr(BCConfig, name)})")
     p.add_argument("--expert", choices=("teacher", "explorer", "astar"), default="teacher",
                    help="the privileged expert of BC and of PPO with --kickstart-coef")
+    p.add_argument("--teacher", action="append", default=[], metavar="FIELD=VALUE",
+                   help="teacher/explorer expert: set a TeacherConfig field, e.g. w_ps=3 (repeatable; "
+                        "the expert always acts in the RL policy's four actions)")
     p.add_argument("--dagger", action="store_true", help="DAgger relabelling during BC")
     p.add_argument("--bc-student", dest="bc_student_action", choices=STUDENT_ACTIONS, default=None,
                    help="the student's executed action under DAgger: a softmax sample (default) or the argmax")
@@ -170,6 +173,7 @@ def config_from_args(args: argparse.Namespace, algorithm: str) -> TrainConfig:
                       humans=args.humans, step_preset=args.step_preset,
                       human_collision_penalty=args.human_collision_penalty,
                       reward=parse_field_overrides(args.reward, RewardConfig, "--reward", "proximity=0.05"),
+                      teacher=expert_overrides_from_args(args, algorithm),
                       num_envs=args.num_envs, total_steps=args.total_steps,
                       seed=args.seed, checkpoint_interval=args.checkpoint_interval, sync_frac=args.sync_frac,
                       init_from=args.init_from, reset_critic=args.reset_critic, aux=aux)
@@ -177,6 +181,22 @@ def config_from_args(args: argparse.Namespace, algorithm: str) -> TrainConfig:
     if args.dagger:
         cfg = with_overrides(cfg, bc_dagger=True)
     return cfg
+
+
+def expert_overrides_from_args(args: argparse.Namespace, algorithm: str) -> dict:
+    """``--teacher FIELD=VALUE`` pairs, for an expert that is a teacher or an explorer."""
+    if not args.teacher:
+        return {}
+    expert = args.expert if (algorithm == "bc" or args.ppo_kickstart_coef) else None
+    if expert not in ("teacher", "explorer"):
+        raise HumaError(f"--teacher applies to an --expert teacher or explorer, not {expert!r}")
+    from huma.policies.teacher import parse_teacher_overrides
+
+    overrides = parse_teacher_overrides(args.teacher)
+    if overrides.get("actions", "rl") != "rl":
+        raise HumaError(f"--teacher actions={overrides['actions']}: a training expert labels in the RL "
+                        "policy's four actions (actions=rl)")
+    return overrides
 
 
 def make_envs(args: argparse.Namespace, cfg: TrainConfig, rank: int):
@@ -191,7 +211,7 @@ def make_envs(args: argparse.Namespace, cfg: TrainConfig, rank: int):
     return make_sim_envs(args.episodes, cfg.num_envs, seed=cfg.seed + 1000 * rank, crowd=args.crowd,
                          step_preset=args.step_preset, expert=args.expert if cfg.needs_expert else None,
                          humans=cfg.humans, human_collision_penalty=cfg.human_collision_penalty,
-                         reward_overrides=cfg.reward)
+                         reward_overrides=cfg.reward, expert_overrides=cfg.teacher)
 
 
 def run_train(args: argparse.Namespace) -> int:

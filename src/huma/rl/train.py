@@ -78,6 +78,9 @@ class TrainConfig:
     """Step sizes the policy is trained under (docs/rl.md, the Falcon step-size ambiguity)."""
     human_collision_penalty: float = RewardConfig.human_collision
     """The social reward's charge for a human collision (Falcon's task yaml: 0.015; docs/rl.md)."""
+    teacher: dict = field(default_factory=dict)
+    """``TeacherConfig`` fields of a ``teacher`` or ``explorer`` expert (``--teacher FIELD=VALUE``),
+    e.g. politer cost weights as the label source; empty is the default teacher in the RL actions."""
     reward: dict = field(default_factory=dict)
     """Other ``RewardConfig`` fields set apart from Falcon's values (``--reward FIELD=VALUE``),
     e.g. a proximity charge sized to the PSC metric; empty is Falcon's reward."""
