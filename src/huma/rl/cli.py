@@ -173,26 +173,24 @@ def config_from_args(args: argparse.Namespace, algorithm: str) -> TrainConfig:
                       humans=args.humans, step_preset=args.step_preset,
                       human_collision_penalty=args.human_collision_penalty,
                       reward=parse_field_overrides(args.reward, RewardConfig, "--reward", "proximity=0.05"),
-                      teacher=expert_overrides_from_args(args, algorithm),
                       num_envs=args.num_envs, total_steps=args.total_steps,
                       seed=args.seed, checkpoint_interval=args.checkpoint_interval, sync_frac=args.sync_frac,
                       init_from=args.init_from, reset_critic=args.reset_critic, aux=aux)
     cfg = with_overrides(cfg, **overrides)
     if args.dagger:
         cfg = with_overrides(cfg, bc_dagger=True)
-    return cfg
+    return with_overrides(cfg, teacher=expert_overrides(args.teacher, args.expert if cfg.needs_expert else None))
 
 
-def expert_overrides_from_args(args: argparse.Namespace, algorithm: str) -> dict:
-    """``--teacher FIELD=VALUE`` pairs, for an expert that is a teacher or an explorer."""
-    if not args.teacher:
+def expert_overrides(pairs: list[str], expert: str | None) -> dict:
+    """``--teacher FIELD=VALUE`` pairs, for the run's expert (None: the run has none)."""
+    if not pairs:
         return {}
-    expert = args.expert if (algorithm == "bc" or args.ppo_kickstart_coef) else None
     if expert not in ("teacher", "explorer"):
         raise HumaError(f"--teacher applies to an --expert teacher or explorer, not {expert!r}")
     from huma.policies.teacher import parse_teacher_overrides
 
-    overrides = parse_teacher_overrides(args.teacher)
+    overrides = parse_teacher_overrides(pairs)
     if overrides.get("actions", "rl") != "rl":
         raise HumaError(f"--teacher actions={overrides['actions']}: a training expert labels in the RL "
                         "policy's four actions (actions=rl)")
