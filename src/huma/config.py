@@ -82,19 +82,25 @@ class RewardConfig:
     social_gate_goal_distance: float = 2.0
 
 
-def parse_field_overrides(pairs: list[str], cls: type, flag: str, example: str) -> dict:
+def parse_field_overrides(pairs: list[str], cls: type, flag: str, example: str,
+                          reserved: dict[str, str] | None = None) -> dict:
     """``["w_ps=3", "actions=rl"]`` -> ``{"w_ps": 3.0, "actions": "rl"}`` for the dataclass ``cls``.
 
     Each value takes the type of the field's default, so a variant of a config is one command
     line (``huma eval --teacher``, ``huma train rl --reward``); an unknown field or a value of the
-    wrong type is a one-line error naming the flag, the pair and the field.
+    wrong type is a one-line error naming the flag, the pair and the field. ``reserved`` maps the
+    fields that another flag sets to that flag: they are not offered, and naming one says which
+    flag to use instead.
     """
-    known = {f.name: type(f.default) for f in fields(cls)}
+    reserved = reserved or {}
+    known = {f.name: type(f.default) for f in fields(cls) if f.name not in reserved}
     out: dict = {}
     for pair in pairs:
         key, sep, text = pair.partition("=")
         if not sep or not key:
             raise HumaError(f"{flag} {pair!r}: expected FIELD=VALUE, e.g. {example}")
+        if key in reserved:
+            raise HumaError(f"{flag} {pair!r}: {key} is set with {reserved[key]}")
         if key not in known:
             raise HumaError(f"{flag} {pair!r}: unknown {cls.__name__} field {key!r}; expected one of "
                             f"{', '.join(sorted(known))}")

@@ -96,6 +96,12 @@ def test_reward_overrides_reach_every_world_and_bad_ones_are_refused(tmp_path):
     assert {e.config.reward.human_collision for e in envs.envs} == {0.015}
     with pytest.raises(HumaError, match="--reward 'proximty=1': unknown RewardConfig field 'proximty'"):
         config_from_args(build_parser().parse_args(["train", "rl", "--run-dir", "x", "--reward", "proximty=1"]), "ppo")
+    with pytest.raises(HumaError, match="expected one of") as unknown:
+        config_from_args(build_parser().parse_args(["train", "rl", "--run-dir", "x", "--reward", "x=1"]), "ppo")
+    assert "human_collision," not in str(unknown.value) and "proximity" in str(unknown.value)
+    with pytest.raises(HumaError, match="human_collision is set with --human-collision-penalty"):
+        config_from_args(build_parser().parse_args(["train", "rl", "--run-dir", "x", "--reward", "human_collision=1"]),
+                         "ppo")
     with pytest.raises(HumaError, match="human_collision_penalty"):
         make_sim_envs("smoke", 1, seed=0, reward_overrides={"human_collision": 1.0})
     with pytest.raises(HumaError, match="proximity must be a finite number >= 0"):

@@ -172,7 +172,8 @@ def config_from_args(args: argparse.Namespace, algorithm: str) -> TrainConfig:
     cfg = TrainConfig(algorithm=algorithm, net=args.config, hidden_size=args.hidden_size, episodes=episodes, crowd=args.crowd,
                       humans=args.humans, step_preset=args.step_preset,
                       human_collision_penalty=args.human_collision_penalty,
-                      reward=parse_field_overrides(args.reward, RewardConfig, "--reward", "proximity=0.05"),
+                      reward=parse_field_overrides(args.reward, RewardConfig, "--reward", "proximity=0.05",
+                                                   reserved={"human_collision": "--human-collision-penalty"}),
                       num_envs=args.num_envs, total_steps=args.total_steps,
                       seed=args.seed, checkpoint_interval=args.checkpoint_interval, sync_frac=args.sync_frac,
                       init_from=args.init_from, reset_critic=args.reset_critic, aux=aux)
