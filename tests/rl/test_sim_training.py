@@ -98,7 +98,8 @@ def test_reward_overrides_reach_every_world_and_bad_ones_are_refused(tmp_path):
         config_from_args(build_parser().parse_args(["train", "rl", "--run-dir", "x", "--reward", "proximty=1"]), "ppo")
     with pytest.raises(HumaError, match="expected one of") as unknown:
         config_from_args(build_parser().parse_args(["train", "rl", "--run-dir", "x", "--reward", "x=1"]), "ppo")
-    assert "human_collision," not in str(unknown.value) and "proximity" in str(unknown.value)
+    offered = str(unknown.value).split("expected one of")[1]
+    assert "human_collision" not in offered and "proximity" in offered
     with pytest.raises(HumaError, match="human_collision is set with --human-collision-penalty"):
         config_from_args(build_parser().parse_args(["train", "rl", "--run-dir", "x", "--reward", "human_collision=1"]),
                          "ppo")
