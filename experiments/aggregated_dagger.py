@@ -76,8 +76,10 @@ def collect(a: argparse.Namespace) -> None:
     net.eval()
     weights = {"w_ps": a.teacher_w_ps, "w_prox": a.teacher_w_prox, "people": a.teacher_people,
                "memory_steps": a.teacher_memory_steps}
-    envs, expert = make_sim_envs(a.episodes, NUM_ENVS, a.seed, expert="teacher",
-                                 expert_overrides={k: v for k, v in weights.items() if v is not None})
+    overrides = {k: v for k, v in weights.items() if v is not None}
+    if overrides and a.expert != "teacher":
+        sys.exit("collect: --teacher-* options need --expert teacher")
+    envs, expert = make_sim_envs(a.episodes, NUM_ENVS, a.seed, expert=a.expert, expert_overrides=overrides)
     col = Collector(envs, net, ROLLOUT_STEPS, torch.device("cpu"), window=200, want_privileged=a.privileged)
     col.restart(a.seed)
     gen = torch.Generator().manual_seed(a.seed)
@@ -520,7 +522,9 @@ def main() -> None:
     c.add_argument("--episodes", required=True, help="episode set name or file")
     c.add_argument("--out", required=True, help="shard directory")
     c.add_argument("--seed", type=int, default=0)
-    c.add_argument("--beta", type=float, default=0.2, help="probability of executing the teacher's action")
+    c.add_argument("--beta", type=float, default=0.2, help="probability of executing the expert's action")
+    c.add_argument("--expert", choices=("teacher", "astar"), default="teacher",
+                   help="the labeller (astar: the shortest path, blind to people; for fit --near-own)")
     c.add_argument("--student", default="argmax", choices=("argmax", "sample"))
     c.add_argument("--steps", type=int, default=300_000)
     c.add_argument("--teacher-w-ps", type=float, default=None, help="the labelling teacher's personal-space weight")
