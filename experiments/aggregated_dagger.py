@@ -17,7 +17,7 @@ Results and the exact commands: docs/rl-experiments.md, "DAgger with dataset agg
 
     python experiments/aggregated_dagger.py collect --weights W --episodes E --out DIR --seed S [--privileged]
     python experiments/aggregated_dagger.py fit (--init W | --scratch small [--hidden-size N]) [--data DIR...] [--far-only DIR...] \
-        [--near-own DIR...] [--own-good DIR...] --holdout DIR --out W2 [--aux [--aux-plain]] [--occupancy] \
+        [--near-own DIR...] [--own-good DIR... [--min-psc P] [--passed-within M]] --holdout DIR --out W2 [--aux [--aux-plain]] [--occupancy] \
         [--stop-below M --near-goal M --anchor K] [--before-collision K]
     python experiments/aggregated_dagger.py agreement --weights W --episodes E --teacher-w-ps 3
     python experiments/aggregated_dagger.py widen --weights W --hidden-size 256 --out W2
@@ -26,7 +26,8 @@ Results and the exact commands: docs/rl-experiments.md, "DAgger with dataset agg
 ``fit --far-only`` uses to keep only the default labels the two teachers share; ``--privileged``
 and ``--aux`` add Falcon's auxiliary heads (count, positions, future paths) to the fit, and
 ``--occupancy`` an order-free one (who is in which sector around the robot). ``--own-good``
-imitates the student's own successful, spacious episodes; ``--stop-below`` with ``--near-goal``
+imitates the student's own successful, spacious episodes (with ``--passed-within``, only those
+that passed someone); ``--stop-below`` with ``--near-goal``
 and ``--anchor`` retrains only where the student stops, keeping the rest of the policy
 (``--train-only stop-logit``: exactly). ``fit --scratch`` starts a fresh network (of another
 width with ``--hidden-size``) instead, and ``widen`` makes an existing one wider without changing
@@ -163,20 +164,23 @@ def finished_episodes(shards: list[dict[str, torch.Tensor]]):
 
 
 def good_episode_steps(shards: list[dict[str, torch.Tensor]], success_distance: float,
-                       min_psc: float) -> list[torch.Tensor]:
+                       min_psc: float, passed_within: float | None = None) -> list[torch.Tensor]:
     """Per shard, 1 at the steps of episodes that reached the goal while keeping personal space.
 
     An episode (:func:`finished_episodes`) is a success if its last action is STOP with the
     point-goal closer than ``success_distance`` (Euclidean, so at most the geodesic one), and
     its PSC is the share of its steps after the first with the nearest person at 1 m or more
-    (Euclidean, so a lower bound of Falcon's geodesic PSC)."""
+    (Euclidean, so a lower bound of Falcon's geodesic PSC). With ``passed_within`` an episode
+    also needs someone nearer than that at some step: most successes meet nobody on the way,
+    and those say nothing about keeping space from people."""
     joined, spans = finished_episodes(shards)
     actions, goal, near = joined["actions"], joined["pointgoal"][..., 0], joined["human_distance"]
     good = torch.zeros_like(joined["masks"])
     for e, a, b in spans:
         steps = near[a + 1:b, e]
         psc = float((steps >= 1.0).float().mean()) if len(steps) else 1.0
-        if actions[b - 1, e] == 0 and goal[b - 1, e] < success_distance and psc >= min_psc:
+        met = passed_within is None or (len(steps) and float(steps.min()) < passed_within)
+        if actions[b - 1, e] == 0 and goal[b - 1, e] < success_distance and psc >= min_psc and met:
             good[a:b, e] = 1.0
     return list(good.split(ROLLOUT_STEPS))
 
@@ -201,7 +205,7 @@ def collision_precursor_steps(shards: list[dict[str, torch.Tensor]], k: int, max
 
 
 def load_shards(dirs: list[str], far_only: float | None = None, near_own: float | None = None,
-                own_good: float | None = None,
+                own_good: float | None = None, passed_within: float | None = None,
                 before_collision: int | None = None) -> list[dict[str, torch.Tensor]]:
     """Every full-length shard under ``dirs`` (a shorter last rollout is skipped), each with a
     per-step loss ``weight``: 1, or with ``far_only`` 1 only where the nearest person was at
@@ -232,7 +236,7 @@ def load_shards(dirs: list[str], far_only: float | None = None, near_own: float 
                 loaded.append(s)
         if own_good is not None and loaded:
             success_distance = make_world_config().success_distance
-            for s, good in zip(loaded, good_episode_steps(loaded, success_distance, own_good)):
+            for s, good in zip(loaded, good_episode_steps(loaded, success_distance, own_good, passed_within)):
                 s["expert_actions"], s["weight"] = s["actions"], good
         if before_collision is not None and loaded:
             for s, marked in zip(loaded, collision_precursor_steps(loaded, before_collision,
@@ -409,9 +413,11 @@ def fit(a: argparse.Namespace) -> None:
     torch.manual_seed(a.seed)
     if not (a.data or a.far_only or a.near_own or a.own_good):
         sys.exit("fit: no shards to train on; give --data, --far-only, --near-own and/or --own-good DIR...")
+    if a.passed_within is not None and not a.own_good:
+        sys.exit("fit: --passed-within filters the --own-good episodes; give --own-good DIR...")
     train = load_shards(a.data, before_collision=a.before_collision) + (load_shards(a.far_only, a.far_distance) if a.far_only else []) \
         + (load_shards(a.near_own, near_own=a.far_distance) if a.near_own else []) \
-        + (load_shards(a.own_good, own_good=a.min_psc) if a.own_good else [])
+        + (load_shards(a.own_good, own_good=a.min_psc, passed_within=a.passed_within) if a.own_good else [])
     if a.stop_below is not None:
         for s in train:
             s["expert_actions"] = stop_with_margin(s, a.stop_below)
@@ -568,6 +574,8 @@ def main() -> None:
                    help="shard directories whose successful episodes with PSC >= --min-psc are imitated "
                         "(executed actions); every other step is left out")
     f.add_argument("--min-psc", type=float, default=0.95, help="fraction of steps with everyone 1 m away or more")
+    f.add_argument("--passed-within", type=float, default=None, metavar="M",
+                   help="with --own-good: keep only the episodes in which someone came nearer than M metres")
     f.add_argument("--far-distance", type=float, default=2.5, help="metres; see 'agreement'")
     f.add_argument("--stop-below", type=float, default=None,
                    help="metres: relabel the teacher's STOPs at this point-goal distance or more as a move "

@@ -2,8 +2,8 @@
 
 ``ensemble``: the argmax of RL students' weighted mean log-probabilities. Weight averages (`huma
 rl soup`) of two students land on the SR-for-PSC curve between them; an ensemble keeps each
-member's own LSTM and mixes their decisions instead (optionally with other weights while anything
-near shows in the depth image), so it can do what no average of their weights does. Every member
+member's own LSTM and mixes their decisions instead (optionally with other weights, or a bias
+towards FORWARD, while anything near shows in the depth image), so it can do what no average of their weights does. Every member
 sees the executed action as its previous action. An ensemble uses only the robot's own
 observations, so one network could be fitted to it exactly.
 
@@ -45,11 +45,12 @@ class EnsemblePolicy:
     name = "rl-ensemble"
 
     def __init__(self, members: list[str], weights: list[float], near_weights: list[float] | None = None,
-                 near_depth: float = 1.5):
+                 near_depth: float = 1.5, near_forward_bias: float = 0.0):
         self.members = [RLPolicy.load(m, deterministic=True) for m in members]
         self.weights = torch.tensor(weights, dtype=torch.float32)
         self.near_weights = torch.tensor(near_weights if near_weights else weights, dtype=torch.float32)
         self.near_depth = near_depth / MAX_DEPTH_M
+        self.near_forward_bias = near_forward_bias
         self._hidden = [m.net.initial_hidden(1) for m in self.members]
         self._prev = torch.zeros(1, dtype=torch.long)
         self._mask = torch.zeros(1)
@@ -74,7 +75,10 @@ class EnsemblePolicy:
     def act(self, obs: dict, info: dict | None = None) -> Action:
         near = float(np.asarray(obs["depth"])[HORIZON_ROWS].min()) < self.near_depth
         weights = self.near_weights if near else self.weights
-        action = int((weights[:, None] * self.log_probs(obs)).sum(0).argmax())
+        scores = (weights[:, None] * self.log_probs(obs)).sum(0)
+        if near:
+            scores[int(Action.FORWARD)] += self.near_forward_bias
+        action = int(scores.argmax())
         self._prev.fill_(action)
         self._mask.fill_(1.0)
         return Action(action)
@@ -124,6 +128,8 @@ def main() -> None:
     e.add_argument("--near-weights", type=float, nargs="+",
                    help="the weights used instead while anything in the horizon rows is nearer than --near-depth")
     e.add_argument("--near-depth", type=float, default=1.5, help="metres")
+    e.add_argument("--near-forward-bias", type=float, default=0.0,
+                   help="added to FORWARD's score while something is nearer than --near-depth")
     s = sub.add_parser("switch", help="A* far from people, the four-action teacher near them")
     s.add_argument("--radius", type=float, default=2.0, help="metres to the nearest person")
     s.add_argument("--teacher", action="append", default=[], metavar="FIELD=VALUE", help="a TeacherConfig field")
@@ -138,7 +144,8 @@ def main() -> None:
             if len(values) != len(a.member):
                 p.error(f"{flag}: {len(values)} values for {len(a.member)} members")
         spec = CompositeSpec("rl-ensemble", {"members": a.member, "weights": weights,
-                                             "near_weights": a.near_weights, "near_depth": a.near_depth})
+                                             "near_weights": a.near_weights, "near_depth": a.near_depth,
+                                             "near_forward_bias": a.near_forward_bias})
     else:
         teacher = parse_field_overrides(a.teacher, TeacherConfig, "--teacher", "w_ps=3")
         spec = CompositeSpec("switch", {"radius": a.radius, "teacher": teacher})
