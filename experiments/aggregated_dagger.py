@@ -530,7 +530,8 @@ def main() -> None:
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--beta", type=float, default=0.2, help="probability of executing the expert's action")
     c.add_argument("--expert", choices=("teacher", "astar"), default="teacher",
-                   help="the labeller (astar: the shortest path, blind to people; for fit --near-own)")
+                   help="the labeller (astar: the shortest path, blind to people, and the cheap one "
+                        "when the labels go unused, as with fit --own-good)")
     c.add_argument("--student", default="argmax", choices=("argmax", "sample"))
     c.add_argument("--steps", type=int, default=300_000)
     c.add_argument("--teacher-w-ps", type=float, default=None, help="the labelling teacher's personal-space weight")

@@ -35,8 +35,7 @@ from huma.policies.astar import AStarPolicy
 from huma.policies.rl import RLPolicy, obs_to_tensors
 from huma.policies.teacher import TeacherConfig, TeacherPolicy
 
-MAX_DEPTH_M = 10.0  # the depth sensor's range: observations are metres / 10
-HORIZON_ROWS = slice(40, 72)  # rows of the 128-row image around the horizon, above the floor
+HORIZON_ROWS = (0.3125, 0.5625)  # image rows around the horizon, above the floor (40-72 of 128)
 
 
 class EnsemblePolicy:
@@ -49,7 +48,7 @@ class EnsemblePolicy:
         self.members = [RLPolicy.load(m, deterministic=True) for m in members]
         self.weights = torch.tensor(weights, dtype=torch.float32)
         self.near_weights = torch.tensor(near_weights if near_weights else weights, dtype=torch.float32)
-        self.near_depth = near_depth / MAX_DEPTH_M
+        self.near_depth = near_depth / make_world_config().camera.max_depth  # depth is metres / range
         self.near_forward_bias = near_forward_bias
         self._hidden = [m.net.initial_hidden(1) for m in self.members]
         self._prev = torch.zeros(1, dtype=torch.long)
@@ -73,7 +72,9 @@ class EnsemblePolicy:
 
     @torch.inference_mode()
     def act(self, obs: dict, info: dict | None = None) -> Action:
-        near = float(np.asarray(obs["depth"])[HORIZON_ROWS].min()) < self.near_depth
+        depth = np.asarray(obs["depth"])
+        rows = depth[int(HORIZON_ROWS[0] * len(depth)):int(HORIZON_ROWS[1] * len(depth))]
+        near = float(rows.min()) < self.near_depth
         weights = self.near_weights if near else self.weights
         scores = (weights[:, None] * self.log_probs(obs)).sum(0)
         if near:
