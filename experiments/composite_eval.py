@@ -3,9 +3,9 @@
 ``ensemble``: the argmax of RL students' weighted mean log-probabilities. Weight averages (`huma
 rl soup`) of two students land on the SR-for-PSC curve between them; an ensemble keeps each
 member's own LSTM and mixes their decisions instead (optionally with other weights, or a bias
-towards FORWARD, while anything near shows in the depth image), so it can do what no average of their weights does. Every member
-sees the executed action as its previous action. An ensemble uses only the robot's own
-observations, so one network could be fitted to it exactly.
+towards FORWARD, while anything near shows in the depth image), so it can do what no average
+of their weights does. Every member sees the executed action as its previous action. An
+ensemble uses only the robot's own observations, so one network could be fitted to it exactly.
 
 ``switch``: a privileged labeller that follows A* while everyone is farther than ``--radius``
 and the four-action teacher otherwise. The teacher's finished episodes take about twice A*'s
@@ -14,7 +14,7 @@ A*'s quick episodes are what give it its PSC; this labeller keeps A*'s routes wh
 not call for the teacher. Results and commands: docs/rl-experiments.md, "Composite policies".
 
     python experiments/composite_eval.py ensemble --member W1 --member W2 [--weights 0.5 0.5] \
-        [--near-weights 0 1 --near-depth 1.5] --episodes SET --out DIR
+        [--near-weights 0 1] [--near-forward-bias 0.5] [--near-depth 1.5] --episodes SET --out DIR
     python experiments/composite_eval.py switch --radius 2 [--teacher FIELD=VALUE ...] --episodes SET --out DIR
 """
 
