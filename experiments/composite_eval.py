@@ -48,13 +48,15 @@ class EnsemblePolicy:
         self.members = [RLPolicy.load(m, deterministic=True) for m in members]
         self.weights = torch.tensor(weights, dtype=torch.float32)
         self.near_weights = torch.tensor(near_weights if near_weights else weights, dtype=torch.float32)
-        self.near_depth = near_depth / make_world_config().camera.max_depth  # depth is metres / range
+        self.near_depth_m = near_depth
+        self.near_depth = 0.0  # in the depth image's units (metres / the camera's range), set by reset
         self.near_forward_bias = near_forward_bias
         self._hidden = [m.net.initial_hidden(1) for m in self.members]
         self._prev = torch.zeros(1, dtype=torch.long)
         self._mask = torch.zeros(1)
 
-    def reset(self, env_info: dict | None = None) -> None:
+    def reset(self, env_info: dict) -> None:
+        self.near_depth = self.near_depth_m / env_info["config"].camera.max_depth
         for h in self._hidden:
             h.zero_()
         self._prev.zero_()
@@ -106,10 +108,10 @@ class SwitchLabeller:
 
     def act(self, obs: dict, info: dict) -> Action:
         world = info["world"]
-        near = np.linalg.norm(world.human_positions - world.robot_position, axis=-1)
+        nearest = np.min(np.linalg.norm(world.human_positions - world.robot_position, axis=-1), initial=np.inf)
         by_teacher = self.teacher.act({**obs, "last_action": self.last}, info)
         by_astar = self.astar.act(obs, info)
-        action = by_teacher if len(near) and near.min() < self.radius else by_astar
+        action = by_teacher if nearest < self.radius else by_astar
         self.last = int(action)
         return action
 
