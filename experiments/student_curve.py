@@ -19,7 +19,7 @@ from huma.errors import HumaError
 HERE = Path(__file__).resolve().parent
 COLUMNS = ("name", "group", "SR", "SPL", "PSC", "H-Coll", "section")
 STYLE = {"student": ("C0", "o"), "PPO": ("C1", "s"), "labeller": ("C2", "^"), "baseline": ("k", "*")}
-LABELLED = ("shipped weights", "SL1", "W6", "PC1", "0.5 SL1 0.5 PC1", "SP1", "teacher four actions",
+LABELLED = ("shipped weights", "SL1", "PS1", "W6", "PC1", "0.5 SL1 0.5 PC1", "SP1", "teacher four actions",
             "teacher four actions w_ps 3 w_prox 0.5")
 
 
