@@ -80,6 +80,10 @@ class RewardConfig:
     trajectory: float = 0.0005
     trajectory_radius: float = 0.05
     social_gate_goal_distance: float = 2.0
+    # huma's addition, 0 (off) in Falcon's reward: a charge for calling STOP away from the goal.
+    # With large proximity charges PPO learns to end episodes early by STOP to dodge them
+    # (docs/rl-experiments.md, twelfth session); this prices that exit like a collision.
+    wrong_stop: float = 0.0
 
 
 def parse_field_overrides(pairs: list[str], cls: type, flag: str, example: str,

@@ -10,6 +10,8 @@ Falcon's code (``MultiAgentNavReward``, note ยง4) differs: proximity is ``exp(โ
 trajectory term scans each human's path corners from the current one (t = 0, weight 1) and adds
 only the first hit per human; both social terms apply only while the goal is farther than 2 m;
 the scene-collision penalty applies per step. Coefficients are the task yaml's values.
+
+``wrong_stop`` (huma's, 0 in both variants' defaults) charges a STOP that is not a success.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ def social_reward(
     human_distances: np.ndarray,
     robot_xy: np.ndarray,
     future_paths: list[np.ndarray],
+    stop: bool = False,
 ) -> tuple[float, dict]:
     """One step's reward and its terms (each term signed as it enters the sum)."""
     progress = -(geodesic_after - geodesic_before) if np.isfinite(geodesic_before + geodesic_after) else 0.0
@@ -38,6 +41,7 @@ def social_reward(
         "success": cfg.success if success else 0.0,
         "human_collision": -cfg.human_collision if human_collision else 0.0,
         "scene_collision": -cfg.scene_collision if scene_collision else 0.0,
+        "wrong_stop": -cfg.wrong_stop if stop and not success else 0.0,
     }
     near = human_distances[human_distances < cfg.proximity_range]
     r2 = cfg.trajectory_radius**2

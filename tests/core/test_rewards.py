@@ -41,3 +41,15 @@ def test_trajectory_term_first_hit_per_human():
 def test_collisions():
     _, t = call(RewardConfig(), human_collision=True, scene_collision=True)
     assert t["human_collision"] == -0.015 and t["scene_collision"] == -0.005
+
+
+def test_wrong_stop_is_charged_only_when_stop_misses_the_goal():
+    cfg = RewardConfig(wrong_stop=2.0)
+    _, t = call(cfg, stop=True)
+    assert t["wrong_stop"] == -2.0
+    _, t = call(cfg, stop=True, success=True, geodesic_after=0.1)
+    assert t["wrong_stop"] == 0.0 and t["success"] == 10.0
+    _, t = call(cfg)  # no STOP
+    assert t["wrong_stop"] == 0.0
+    _, t = call(RewardConfig(), stop=True)  # Falcon's reward has no such charge
+    assert t["wrong_stop"] == 0.0

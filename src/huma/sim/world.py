@@ -192,7 +192,7 @@ class World:
         paths = self.future_paths()
         reward, terms = social_reward(
             cfg.reward, geo_before, geo_after, success, human_collision, wall_collision, psc_d,
-            self.robot_position, paths,
+            self.robot_position, paths, stop=stop,
         )
         self.done = (
             human_collision or success or (stop and cfg.stop_ends_episode) or m.steps >= cfg.max_steps
