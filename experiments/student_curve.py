@@ -1,8 +1,8 @@
 """Plot SR against PSC for every RL student scored on the 300-episode selection set.
 
 The points are the selection-set rows of docs/rl-experiments.md (each row names its section in
-the CSV's last column), all with the argmax: the students, the PPO runs, the four-action
-labellers they imitate and A*. The shaded corner is where the quality target of issue 3 would hold on this set (SR above
+the CSV's last column), with the argmax: the students, the PPO runs, the four-action
+labellers they imitate and A*; the "escape" points take the argmax with ``--escape-stuck``. The shaded corner is where the quality target of issue 3 would hold on this set (SR above
 A*'s, PSC at least A*'s); the H-Coll target (below A*'s 59.67) holds for every point here.
 
     python experiments/student_curve.py --out docs/rl_student_curve.png
@@ -18,9 +18,10 @@ from huma.errors import HumaError
 
 HERE = Path(__file__).resolve().parent
 COLUMNS = ("name", "group", "SR", "SPL", "PSC", "H-Coll", "section")
-STYLE = {"student": ("C0", "o"), "PPO": ("C1", "s"), "labeller": ("C2", "^"), "baseline": ("k", "*")}
+STYLE = {"student": ("C0", "o"), "PPO": ("C1", "s"), "escape": ("C3", "D"), "labeller": ("C2", "^"),
+         "baseline": ("k", "*")}
 LABELLED = ("shipped weights", "SL1", "PS1", "W6", "PC1", "0.5 SL1 0.5 PC1", "SP1", "teacher four actions",
-            "teacher four actions w_ps 3 w_prox 0.5")
+            "teacher four actions w_ps 3 w_prox 0.5", "PS4-50", "PS1 escape", "PS4-50 escape")
 
 
 def read_points(path: Path) -> list[dict]:
@@ -64,7 +65,7 @@ def plot(rows: list[dict], out: Path) -> Path:
     ax.set_ylim(0.0, 80.0)
     ax.set_xlabel("PSC (%)")
     ax.set_ylabel("SR (%)")
-    ax.set_title("Selection set (300 episodes, argmax): every student against A*", fontsize=9)
+    ax.set_title("Selection set (300 episodes, argmax unless 'escape'): every student against A*", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="lower left")
     return save_figure(fig, out)

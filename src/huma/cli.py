@@ -62,7 +62,7 @@ def add_policy_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--checkpoint", default=None, help="RL checkpoint (default: the shipped one)")
     p.add_argument("--sample", action="store_true", help="RL: sample actions instead of argmax")
     p.add_argument("--escape-stuck", action="store_true",
-                   help="RL: argmax, but sample 8 actions whenever the robot is stuck (a full circle in place "
+                   help="RL: argmax, but sample 8 moves (never STOP) whenever the robot is stuck (a full circle in place "
                         "or 40 steps without getting closer to the goal)")
     p.add_argument("--teacher", action="append", default=[], metavar="FIELD=VALUE",
                    help="teacher/explorer: set a TeacherConfig field, e.g. w_ps=3 or actions=rl (the students' "

@@ -255,3 +255,18 @@ def test_stuck_detector_counts_turns_and_progress():
     assert d.stuck
     with pytest.raises(HumaError, match="turns"):
         StuckConfig(turns=0)
+
+
+def test_escape_never_samples_stop(tiny):
+    from huma.policies.stuck import StuckConfig
+
+    torch.manual_seed(0)
+    net = rl.PointNavNet(tiny)
+    with torch.no_grad():
+        net.actor.weight.zero_()
+        net.actor.bias.copy_(torch.tensor([0.0, 0.1, 0.0, 0.0]))  # STOP about as likely as a turn
+    policy = rl.RLPolicy(net, deterministic=True, seed=3, escape_stuck=StuckConfig(turns=None, steps=1))
+    got = [policy.act(_obs(0), {}) for _ in range(100)]  # stuck again one step after each escape
+    assert Action.STOP not in got and {Action.LEFT, Action.RIGHT} <= set(got)
+    sampled = rl.RLPolicy(net, deterministic=False, seed=3)  # plain sampling still may STOP
+    assert Action.STOP in [sampled.act(_obs(0), {}) for _ in range(100)]

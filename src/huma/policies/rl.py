@@ -559,6 +559,7 @@ def obs_to_tensors(obs: dict, device: torch.device | str = "cpu") -> tuple[torch
 
 
 ESCAPE_STEPS = 8  # sampled actions per escape (chosen on a selection set, docs/rl-experiments.md)
+_STOP_INDEX = torch.tensor([int(Action.STOP)])
 
 
 class RLPolicy:
@@ -568,7 +569,8 @@ class RLPolicy:
     ``escape_stuck`` (a :class:`~huma.policies.stuck.StuckConfig`, argmax only) samples the next
     ``ESCAPE_STEPS`` actions whenever the robot is stuck: an argmax policy can lock into turning
     on the spot or circling for the rest of an episode, which a few samples break
-    (docs/rl-experiments.md).
+    (docs/rl-experiments.md). The escape samples only the moving actions: a sampled STOP ends
+    the episode short of the goal, which is no way out.
     The policy keeps its LSTM state and previous action between ``act`` calls; ``reset`` starts a
     new episode (start token, zero state) and reseeds the sampler from the episode, so sampled
     runs do not depend on which worker ran which episode.
@@ -619,9 +621,10 @@ class RLPolicy:
             if self.escape_left == 0 and self.stuck.stuck:
                 self.escape_left = ESCAPE_STEPS
                 self.stuck.restart()
-        sample = not self.deterministic or self.escape_left > 0
+        escaping = self.escape_left > 0
         self.escape_left = max(0, self.escape_left - 1)
-        action = int(self.act_batch(batched, self._prev, self._mask, self._hidden, sample=sample)[0])
+        action = int(self.act_batch(batched, self._prev, self._mask, self._hidden,
+                                    sample=not self.deterministic or escaping, allow_stop=not escaping)[0])
         self._prev.fill_(action)
         self._mask.fill_(1.0)
         if self.stuck is not None:
@@ -630,18 +633,21 @@ class RLPolicy:
 
     @torch.inference_mode()
     def act_batch(self, obs: dict, prev_actions: torch.Tensor, masks: torch.Tensor,
-                  hidden: torch.Tensor, sample: bool | None = None) -> np.ndarray:
+                  hidden: torch.Tensor, sample: bool | None = None, allow_stop: bool = True) -> np.ndarray:
         """Actions for N envs; ``hidden`` (N, 2L, H) is updated in place. ``sample`` overrides
-        the policy's own choice between a softmax sample and the argmax."""
+        the policy's own choice between a softmax sample and the argmax; ``allow_stop=False``
+        leaves STOP out of both."""
         depth, goal = obs_to_tensors(obs, self.device)
         out = self.net(depth, goal, prev_actions, masks, hidden)
         hidden.copy_(out.hidden)
+        logits = out.logits if allow_stop else out.logits.index_fill(-1, _STOP_INDEX.to(out.logits.device),
+                                                                       float("-inf"))
         if sample is None:
             sample = not self.deterministic
         if sample:
-            actions = torch.multinomial(F.softmax(out.logits, -1), 1, generator=self.generator).squeeze(-1)
+            actions = torch.multinomial(F.softmax(logits, -1), 1, generator=self.generator).squeeze(-1)
         else:
-            actions = out.logits.argmax(-1)
+            actions = logits.argmax(-1)
         return actions.cpu().numpy()
 
 
