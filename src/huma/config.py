@@ -82,7 +82,7 @@ class RewardConfig:
     social_gate_goal_distance: float = 2.0
     # huma's addition, 0 (off) in Falcon's reward: a charge for calling STOP away from the goal.
     # With large proximity charges PPO learns to end episodes early by STOP to dodge them
-    # (docs/rl-experiments.md, twelfth session); this prices that exit like a collision.
+    # (docs/rl-experiments.md, twelfth session); at the collision charge it prices that exit alike.
     wrong_stop: float = 0.0
 
 
