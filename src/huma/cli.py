@@ -61,9 +61,9 @@ def add_policy_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--policy", choices=POLICY_NAMES, default="astar")
     p.add_argument("--checkpoint", default=None, help="RL checkpoint (default: the shipped one)")
     p.add_argument("--sample", action="store_true", help="RL: sample actions instead of argmax")
-    p.add_argument("--escape-stuck", action="store_true",
-                   help="RL: argmax, but sample 8 moves (never STOP) whenever the robot is stuck (a full circle in place "
-                        "or 40 steps without getting closer to the goal)")
+    p.add_argument("--escape-stuck", action=argparse.BooleanOptionalAction, default=None,
+                   help="RL: sample 8 moves (never STOP) whenever the robot is stuck (a full circle in place or 40 "
+                        "steps without getting closer to the goal); default: on with argmax, off with --sample")
     p.add_argument("--teacher", action="append", default=[], metavar="FIELD=VALUE",
                    help="teacher/explorer: set a TeacherConfig field, e.g. w_ps=3 or actions=rl (the students' "
                         "four actions); repeatable")
@@ -87,9 +87,9 @@ def policy_spec_from_args(args):
     from huma.bench.runner import PolicySpec
 
     kw: dict = {}
-    if args.escape_stuck and args.policy != "rl":
-        raise HumaError(f"--escape-stuck applies to --policy rl only (the hybrid has its own stuck trigger), "
-                        f"not {args.policy!r}")
+    if args.escape_stuck is not None and args.policy != "rl":
+        raise HumaError(f"--escape-stuck/--no-escape-stuck apply to --policy rl only (the hybrid has its own stuck "
+                        f"trigger), not {args.policy!r}")
     if args.teacher:
         if args.policy not in ("teacher", "explorer"):
             raise HumaError(f"--teacher applies to --policy teacher or explorer, not {args.policy!r}")
@@ -101,8 +101,8 @@ def policy_spec_from_args(args):
             kw["checkpoint"] = args.checkpoint
         if args.sample:
             kw["deterministic"] = False
-        if args.escape_stuck:
-            kw["escape_stuck"] = True
+        if args.escape_stuck is not None:
+            kw["escape_stuck"] = args.escape_stuck
     if args.policy in ("huma", "vlm"):
         for key in ("checkpoint", "reasoner", "model", "adapter", "base_url", "timing", "latency", "theta",
                     "window", "plan_length", "modality", "stuck_turns", "stuck_steps"):

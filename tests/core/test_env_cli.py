@@ -66,6 +66,7 @@ def test_eval_end_to_end_and_resume(map_episodes, tmp_path, capsys):
     (["eval", "--episodes", "smoke", "--out", "x", "--workers", "0"], "--workers"),
     (["eval", "--episodes", "smoke", "--out", "x", "--shard", "3/2"], "--shard"),
     (["eval", "--episodes", "smoke", "--out", "x", "--policy", "huma", "--escape-stuck"], "--policy rl only"),
+    (["eval", "--episodes", "smoke", "--out", "x", "--policy", "astar", "--no-escape-stuck"], "--policy rl only"),
     (["eval", "--episodes", "smoke", "--out", "x", "--policy", "huma", "--stuck-steps", "soon"], "--stuck-steps"),
     (["episodes", "generate", "--num", "3", "--out", "x.json.gz"], "say where episodes come from"),
     (["episodes", "generate", "--map", "missing.yaml", "--num", "3", "--out", "x.json.gz"], "does not exist"),

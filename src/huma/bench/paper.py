@@ -59,7 +59,7 @@ class Run:
 
         The recipe includes digests of the weights the run loads (``weights_digests``), so a
         retrained checkpoint or reasoner never reuses the old weights' episodes, and for the
-        hybrid its default settings, so a changed default rule never does either.
+        hybrid and the RL policy their default settings, so a changed default rule never does either.
         """
         recipe = {"policy": self.spec.name, "kwargs": self.spec.kwargs, "limit": self.limit, "world": list(self.world)}
         weights = weights_digests(self.spec)
@@ -69,6 +69,11 @@ class Run:
             from huma.policies.huma import HumaConfig
 
             recipe["defaults"] = asdict(HumaConfig())
+        if self.spec.name == "rl":
+            from huma.policies.rl import ESCAPE_STEPS
+            from huma.policies.stuck import StuckConfig
+
+            recipe["defaults"] = {"escape": asdict(StuckConfig()), "escape_steps": ESCAPE_STEPS}
         recipe = json.dumps(recipe, sort_keys=True, default=str)
         return f"{self.set_name}/{self.spec.name}-{hashlib.sha1(recipe.encode()).hexdigest()[:10]}"
 

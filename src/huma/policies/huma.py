@@ -315,6 +315,8 @@ def make_huma_policy(**kw) -> HumaPolicy:
     fast_kw = {k: kw[k] for k in ("checkpoint", "deterministic") if kw.get(k) is not None}
     if fast_kw and fast_name != "rl":
         raise HumaError(f"{', '.join(fast_kw)} apply to the rl fast policy only, not {fast_name!r}")
+    if fast_name == "rl":
+        fast_kw["escape_stuck"] = False  # the hybrid's stuck trigger asks the reasoner instead
     reasoner = make_reasoner(reasoner_name, kw.get("model"), kw.get("adapter"), kw.get("base_url"), plan_length,
                              kw.get("modality"), policy="huma")
     return HumaPolicy(make_policy(fast_name, **fast_kw), reasoner, config)

@@ -652,11 +652,14 @@ class RLPolicy:
 
 
 def make_rl_policy(checkpoint: str | Path | None = None, deterministic: bool = True, seed: int = 0,
-                   device: torch.device | str = "cpu", escape_stuck: bool = False) -> RLPolicy:
+                   device: torch.device | str = "cpu", escape_stuck: bool | None = None) -> RLPolicy:
     """``make_policy("rl", ...)``: the shipped weights unless ``checkpoint`` names other ones.
 
-    ``huma eval`` takes the argmax by default, samples with ``--sample`` (Falcon's evaluator
-    samples), and with ``--escape-stuck`` takes the argmax but samples its way out when stuck.
+    ``huma eval`` takes the argmax and samples its way out when stuck (``escape_stuck=None``
+    means: escape whenever the policy takes the argmax). The shipped weights were chosen with
+    the escape on, so it is the default (docs/rl.md); ``--no-escape-stuck`` gives the plain
+    argmax, and ``--sample`` samples every action as Falcon's evaluator does.
     """
+    escape = deterministic if escape_stuck is None else escape_stuck
     return RLPolicy.load(checkpoint, deterministic=deterministic, seed=seed, device=device,
-                         escape_stuck=StuckConfig() if escape_stuck else None)
+                         escape_stuck=StuckConfig() if escape else None)
