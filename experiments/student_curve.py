@@ -20,9 +20,9 @@ HERE = Path(__file__).resolve().parent
 COLUMNS = ("name", "group", "SR", "SPL", "PSC", "H-Coll", "section")
 STYLE = {"student": ("C0", "o"), "PPO": ("C1", "s"), "escape": ("C3", "D"), "labeller": ("C2", "^"),
          "baseline": ("k", "*")}
-LABELLED = ("shipped weights", "SL1", "PS1", "W6", "PC1", "0.5 SL1 0.5 PC1", "SP1", "teacher four actions",
+LABELLED = ("W0", "SL1", "PS1", "W6", "PC1", "0.5 SL1 0.5 PC1", "SP1", "teacher four actions",
             "teacher four actions w_ps 3 w_prox 0.5", "PS4-50", "PS1 escape", "PS4-50 escape",
-            "PS6-350 escape")
+            "PS6-350 escape (shipped)")
 
 
 def read_points(path: Path) -> list[dict]:
