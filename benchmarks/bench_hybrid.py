@@ -16,7 +16,7 @@ import sys
 import tempfile
 import time
 
-from huma.bench.sets import load_episode_set
+from huma.sim.sets import load_episode_set
 from huma.policies import make_policy
 from huma.sim.env import SocialNavEnv, run_episode
 

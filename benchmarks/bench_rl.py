@@ -27,7 +27,8 @@ import time
 import numpy as np
 import torch
 
-from huma.policies.rl import NET_CONFIGS, PointNavNet, RLPolicy
+from huma.rl.net import NET_CONFIGS, PointNavNet
+from huma.rl.policy import RLPolicy
 from huma.rl.train import TrainConfig, Trainer, with_overrides
 
 
@@ -38,7 +39,7 @@ def bench_train(config: str, num_envs: int, updates: int, device: str, env_kind:
     and the measurement would time episode resets (new geodesic fields and human paths) rather
     than training; the shipped policy's episodes are as long as in a real run.
     """
-    from huma.policies.rl import default_checkpoint_path
+    from huma.rl.policy import default_checkpoint_path
 
     init = str(default_checkpoint_path()) if config == "small" and default_checkpoint_path().is_file() else None
     cfg = with_overrides(TrainConfig(net=config, num_envs=num_envs, total_steps=10**12, checkpoint_interval=10**6,
@@ -67,17 +68,17 @@ def bench_train(config: str, num_envs: int, updates: int, device: str, env_kind:
 
 
 def bench_ddppo(ranks: int, num_envs: int, updates: int) -> float:
-    """``torchrun --nproc_per_node RANKS -m huma.rl.cli train rl`` from the shipped weights, as a
+    """``torchrun --nproc_per_node RANKS -m huma.cli train rl`` from the shipped weights, as a
     user runs it; the rate is the median over the updates after the first (JIT, scene loading)."""
     import csv
     import subprocess
     import sys
 
-    from huma.policies.rl import default_checkpoint_path
+    from huma.rl.policy import default_checkpoint_path
 
     with tempfile.TemporaryDirectory() as run_dir:
         cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", str(ranks), "--master_port", "29517",
-               "-m", "huma.rl.cli", "train", "rl", "--config", "small", "--env", "sim", "--episodes", "train",
+               "-m", "huma.cli", "train", "rl", "--config", "small", "--env", "sim", "--episodes", "train",
                "--num-envs", str(num_envs), "--seed", "0", "--run-dir", run_dir, "--threads", "1", "--no-progress",
                "--init-from", str(default_checkpoint_path()), "--checkpoint-interval", str(10**6),
                "--total-steps", str((updates + 1) * ranks * num_envs * 128)]

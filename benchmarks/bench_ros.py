@@ -62,7 +62,8 @@ def bench_encode(repeats: int = 200) -> None:
 
 NODE_SCRIPT = """
 import signal, sys, threading
-from huma.policies.rl import PointNavNet, RLPolicy, get_net_config
+from huma.rl.net import PointNavNet, get_net_config
+from huma.rl.policy import RLPolicy
 from huma.ros.dds import DdsBus, DdsSettings
 from huma.ros.node import NavigationNode, NodeRunner
 from huma.ros.settings import NodeConfig
@@ -171,9 +172,9 @@ def generated_episodes(n: int) -> list:
 
 def bench_closed_loop(episodes_name: str, limit: int, policy_name: str | None, seed: int, use_map: bool,
                       policy_kwargs: dict) -> None:
-    from huma.bench.sets import load_episode_set
-    from huma.config import make_world_config
-    from huma.metrics import aggregate
+    from huma.sim.sets import load_episode_set
+    from huma.sim.config import make_world_config
+    from huma.sim.metrics import aggregate
     from huma.ros.dds import DdsBus, DdsSettings
     from huma.ros.node import NavigationNode, NodeRunner
     from huma.ros.settings import NodeConfig
@@ -208,7 +209,7 @@ def bench_closed_loop(episodes_name: str, limit: int, policy_name: str | None, s
     with tempfile.TemporaryDirectory() as out:
         t = time.perf_counter()
         try:
-            subprocess.run([sys.executable, "-m", "huma.ros", "sim", "--episodes", episodes_name, "--limit", str(limit),
+            subprocess.run([sys.executable, "-m", "huma.cli", "ros", "sim", "--episodes", episodes_name, "--limit", str(limit),
                             "--seed", str(seed), "--domain-id", str(settings.domain_id), "--out", out],
                            env=dict(os.environ, PYTHONPATH=SRC), check=True, stdout=subprocess.DEVNULL)
         finally:

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from huma.config import WorldConfig
+from huma.sim.config import WorldConfig
 from huma.sim.episodes import Episode
 from huma.sim.generate import EpisodeGenerator, GeneratorConfig
 from huma.sim.render import DepthCamera, render_depth, render_depth_batch

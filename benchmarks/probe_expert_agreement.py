@@ -21,7 +21,7 @@ import collections
 import numpy as np
 from tqdm import tqdm
 
-from huma.bench.sets import load_episode_set
+from huma.sim.sets import load_episode_set
 from huma.policies import make_policy
 from huma.sim.env import SocialNavEnv
 

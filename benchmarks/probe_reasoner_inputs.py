@@ -71,7 +71,7 @@ class ForestReasoner:
         from huma.actions import Action
         from huma.reasoning.plan import Plan, PlanStatus
         from huma.reasoning.reasoner import ReasonerResult, telemetry_from_obs
-        from huma.reasoning.simdata import telemetry_record
+        from huma.hybrid.rollout_data import telemetry_record
 
         telemetry = telemetry_record(telemetry_from_obs(obs, info))
         action = Action[self.forest.predict([features(telemetry, True, self.use_people)])[0]]
@@ -83,7 +83,7 @@ class ForestReasoner:
 
 
 def closed_loop(forest, use_people: bool, episodes) -> dict:
-    from huma.policies.huma import make_huma_policy
+    from huma.hybrid.controller import make_huma_policy
     from huma.sim.env import SocialNavEnv, run_episode
 
     policy = make_huma_policy(reasoner="teacher", plan_length=1)
@@ -116,7 +116,7 @@ def main() -> int:
         x = [features(r, use_last, use_people) for r in test]
         print(f"{name:>15}: held-out first-action accuracy {np.mean(forests[name].predict(x) == np.array(test_y)):.3f}")
     if args.closed_loop:
-        from huma.bench.sets import load_episode_set
+        from huma.sim.sets import load_episode_set
 
         episodes = load_episode_set("val")[::6] if args.closed_loop == "val50" else load_episode_set(args.closed_loop)
         for name in ("+ last action", "+ people"):

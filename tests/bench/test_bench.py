@@ -7,13 +7,13 @@ import pytest
 
 from huma.bench.paper import Run, subsample
 from huma.bench.runner import PolicySpec
-from huma.cli import main
+from huma.cli.main import main
 
 TABLES = ("main", "theta", "timing", "modality", "plan_length", "trigger")
 
 
-def bench(out, room, *extra):
-    return main(["bench", "--quick", "--set", str(room[1]), "--no-maps", "--fast-policy", "astar",
+def bench(out, room_set, *extra):
+    return main(["bench", "--quick", "--set", str(room_set[1]), "--no-maps", "--fast-policy", "astar",
                  "--reasoner", "teacher", "--limit", "2", "--max-steps", "60", "--out", str(out), *extra])
 
 
@@ -45,9 +45,9 @@ def vlm_server():
     server.shutdown()
 
 
-def test_quick_bench_writes_every_table_and_plot(room, tmp_path, capsys, vlm_server):
+def test_quick_bench_writes_every_table_and_plot(room_set, tmp_path, capsys, vlm_server):
     out = tmp_path / "results"
-    assert bench(out, room, "--reasoner", "openai", "--base-url", vlm_server, "--model", "fake") == 0
+    assert bench(out, room_set, "--reasoner", "openai", "--base-url", vlm_server, "--model", "fake") == 0
     for name in TABLES:
         md = (out / "tables" / f"{name}.md").read_text()
         assert md.startswith("|") and (out / "tables" / f"{name}.csv").exists()
@@ -65,10 +65,10 @@ def test_quick_bench_writes_every_table_and_plot(room, tmp_path, capsys, vlm_ser
     assert "Main table" in capsys.readouterr().out
 
 
-def test_interrupted_bench_resumes_without_redoing_episodes(room, tmp_path):
+def test_interrupted_bench_resumes_without_redoing_episodes(room_set, tmp_path):
     full, cut = tmp_path / "full", tmp_path / "cut"
-    assert bench(full, room, "--tables", "main,theta") == 0
-    assert bench(cut, room, "--tables", "main,theta") == 0
+    assert bench(full, room_set, "--tables", "main,theta") == 0
+    assert bench(cut, room_set, "--tables", "main,theta") == 0
     # simulate a kill: drop the last finished episode of every run and tear the line before it
     files = sorted(cut.glob("runs/*/*/episodes.jsonl"))
     kept = {}
@@ -76,7 +76,7 @@ def test_interrupted_bench_resumes_without_redoing_episodes(room, tmp_path):
         lines = f.read_text().splitlines()
         kept[f] = lines[0]
         f.write_text(lines[0] + "\n" + lines[1][: len(lines[1]) // 2])
-    assert bench(cut, room, "--tables", "main,theta") == 0
+    assert bench(cut, room_set, "--tables", "main,theta") == 0
     for f in files:
         lines = [json.loads(x) for x in f.read_text().splitlines() if x.startswith("{") and x.endswith("}")]
         assert len({r["episode_id"] for r in lines}) == 2
@@ -85,31 +85,31 @@ def test_interrupted_bench_resumes_without_redoing_episodes(room, tmp_path):
         assert (cut / "tables" / f"{name}.csv").read_text() == (full / "tables" / f"{name}.csv").read_text()
 
 
-def test_small_runs_side_by_side_give_the_serial_tables(room, tmp_path):
+def test_small_runs_side_by_side_give_the_serial_tables(room_set, tmp_path):
     """With --workers 2 the quick runs (too small for a pool each) run one per process."""
     serial, side = tmp_path / "serial", tmp_path / "side"
-    assert bench(serial, room, "--tables", "main,theta") == 0
-    assert bench(side, room, "--tables", "main,theta", "--workers", "2") == 0
+    assert bench(serial, room_set, "--tables", "main,theta") == 0
+    assert bench(side, room_set, "--tables", "main,theta", "--workers", "2") == 0
     for name in ("main", "theta"):
         assert (side / "tables" / f"{name}.csv").read_text() == (serial / "tables" / f"{name}.csv").read_text()
     for f in serial.glob("runs/*/*/episodes.jsonl"):
         assert (side / f.relative_to(serial)).exists()
 
 
-def test_shards_merge_into_the_unsharded_tables(room, tmp_path):
+def test_shards_merge_into_the_unsharded_tables(room_set, tmp_path):
     whole = tmp_path / "whole"
-    assert bench(whole, room, "--tables", "trigger") == 0
+    assert bench(whole, room_set, "--tables", "trigger") == 0
     for i in (0, 1):
-        assert bench(tmp_path / f"s{i}", room, "--tables", "trigger", "--shard", f"{i}/2") == 0
+        assert bench(tmp_path / f"s{i}", room_set, "--tables", "trigger", "--shard", f"{i}/2") == 0
     merged = tmp_path / "merged"
-    assert bench(merged, room, "--tables", "trigger", "--merge", str(tmp_path / "s0"), str(tmp_path / "s1")) == 0
+    assert bench(merged, room_set, "--tables", "trigger", "--merge", str(tmp_path / "s0"), str(tmp_path / "s1")) == 0
     assert (merged / "tables" / "trigger.csv").read_text() == (whole / "tables" / "trigger.csv").read_text()
 
 
-def test_shard_auto_reads_the_launcher_environment(room, tmp_path, monkeypatch):
+def test_shard_auto_reads_the_launcher_environment(room_set, tmp_path, monkeypatch):
     monkeypatch.setenv("RANK", "1")
     monkeypatch.setenv("WORLD_SIZE", "2")
-    assert bench(tmp_path / "r", room, "--tables", "trigger", "--shard", "auto") == 0
+    assert bench(tmp_path / "r", room_set, "--tables", "trigger", "--shard", "auto") == 0
     rows = [json.loads(x) for f in (tmp_path / "r" / "shards" / "1").glob("runs/*/*/episodes.jsonl")
             for x in f.read_text().splitlines()]
     assert rows and {r["episode_id"] for r in rows} == {"room/001"}
@@ -124,26 +124,26 @@ def test_shard_auto_reads_the_launcher_environment(room, tmp_path, monkeypatch):
     (("--set", "/nonexistent/episodes.json.gz"), "no such episode file"),
     (("--maps", "/nonexistent/maps"), "exclude each other"),
 ])
-def test_bad_input_fails_in_one_line_before_any_episode(room, tmp_path, capsys, extra, words):
+def test_bad_input_fails_in_one_line_before_any_episode(room_set, tmp_path, capsys, extra, words):
     out = tmp_path / "bad"
-    assert bench(out, room, *extra) == 2
+    assert bench(out, room_set, *extra) == 2
     err = capsys.readouterr().err.strip()
     assert words in err and len(err.splitlines()) == 1
     assert not (out / "runs").exists()
 
 
-def test_missing_shipped_reasoner_fails_before_any_episode(room, tmp_path, capsys, monkeypatch):
-    import huma.policies.vlm as vlm
+def test_missing_shipped_reasoner_fails_before_any_episode(room_set, tmp_path, capsys, monkeypatch):
+    import huma.hybrid.reasoners as vlm
 
     monkeypatch.setattr(vlm, "shipped_reasoner_dir", lambda policy="vlm": tmp_path / "none")
     out = tmp_path / "r"
-    code = main(["bench", "--quick", "--set", str(room[1]), "--no-maps", "--fast-policy", "astar", "--out", str(out)])
+    code = main(["bench", "--quick", "--set", str(room_set[1]), "--no-maps", "--fast-policy", "astar", "--out", str(out)])
     assert code == 2 and "shipped reasoner is missing" in capsys.readouterr().err
     assert not (out / "runs").exists()
 
 
-def test_missing_map_folder_fails_before_any_episode(room, tmp_path, capsys):
-    code = main(["bench", "--quick", "--set", str(room[1]), "--maps", str(tmp_path / "nomaps"), "--fast-policy",
+def test_missing_map_folder_fails_before_any_episode(room_set, tmp_path, capsys):
+    code = main(["bench", "--quick", "--set", str(room_set[1]), "--maps", str(tmp_path / "nomaps"), "--fast-policy",
                  "astar", "--reasoner", "teacher", "--out", str(tmp_path / "m")])
     assert code == 2 and "no such map YAML or folder" in capsys.readouterr().err
     assert not (tmp_path / "m" / "runs").exists()
@@ -162,7 +162,7 @@ def test_map_set_is_built_into_the_results_folder(tmp_path):
     maps = Path(__file__).resolve().parents[3] / "shared" / "data" / "maps"
     if not maps.is_dir():
         pytest.skip(f"shared maps not found at {maps}")
-    from huma.bench.cli_bench import build_map_set
+    from huma.cli.bench import build_map_set
     from huma.errors import HumaError
     from huma.sim.episodes import read_episode_file
 

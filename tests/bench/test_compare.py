@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from huma.bench.compare import outcome_transitions, pair_rows, paired_differences, read_run
-from huma.cli import main
+from huma.cli.main import main
 from huma.errors import HumaError
 
 

@@ -4,13 +4,13 @@ import json
 
 import pytest
 
-from huma.cli import main
+from huma.cli.main import main
 from huma.sim.episodes import save_episodes
 
 
 def test_demo_runs_afresh_over_results_left_by_an_older_run(tmp_path, capsys):
     pytest.importorskip("transformers", reason="the demo's hybrid runs the shipped reasoner ([vlm] extra)")
-    from huma.bench.sets import load_episode_set
+    from huma.sim.sets import load_episode_set
 
     one = tmp_path / "one.json.gz"
     save_episodes(load_episode_set("smoke")[3:4], one)

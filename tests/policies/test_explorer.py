@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from huma.actions import Action
-from huma.config import WorldConfig
+from huma.sim.config import WorldConfig
 from huma.policies import make_policy
 from huma.policies.explorer import observe_obstacles
 from huma.sim.episodes import Episode

@@ -3,7 +3,7 @@
 import pytest
 
 from huma.actions import Action
-from huma.cli import build_parser, policy_spec_from_args
+from huma.cli.main import build_parser, policy_spec_from_args
 from huma.errors import HumaError
 from huma.policies.teacher import parse_teacher_overrides
 

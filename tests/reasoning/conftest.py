@@ -19,7 +19,7 @@ def one_torch_thread():
 def tiny_dir(tmp_path_factory):
     """A tiny random Qwen3-VL built once per test session (about 5 s)."""
     pytest.importorskip("transformers", reason="the [vlm] extra (transformers) is not installed")
-    from huma.reasoning.tiny import build_tiny
+    from huma.reasoning.sft.tiny import build_tiny
 
     return build_tiny(tmp_path_factory.mktemp("tiny") / "model", preset="tiny", seed=0)
 
@@ -28,7 +28,7 @@ def make_samples(root, n, seed=0, system=""):
     """``n`` fused images (a box at a random column) with short prompts and random 8-action plans."""
     import cv2
 
-    from huma.reasoning.data import Sample
+    from huma.reasoning.sft.data import Sample
     from huma.reasoning.fuse import fuse
 
     rng = np.random.default_rng(seed)

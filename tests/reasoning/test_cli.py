@@ -1,6 +1,7 @@
 import argparse
 
-from huma.reasoning.cli import main, register
+from huma.cli.main import main
+from huma.cli.vlm import register
 
 
 def test_register_adds_all_vlm_commands():

@@ -4,8 +4,8 @@ import pytest
 from conftest import make_samples
 
 from huma.actions import Action
-from huma.reasoning.data import DatasetError, load_jsonl, load_muson, load_snei, write_jsonl
-from huma.reasoning.evaluate import (
+from huma.reasoning.sft.data import DatasetError, load_jsonl, load_muson, load_snei, write_jsonl
+from huma.reasoning.sft.evaluate import (
     first_action_accuracy,
     majority_first_action,
     rouge1,
@@ -106,7 +106,7 @@ def test_muson_style_loader(tmp_path):
 
 
 def test_eval_cli_end_to_end_on_tiny_model(tiny_dir, tmp_path, capsys):
-    from huma.reasoning.cli import main
+    from huma.cli.main import main
 
     samples = make_samples(tmp_path, 3)
     write_jsonl(samples, tmp_path / "test.jsonl")
@@ -119,7 +119,7 @@ def test_eval_cli_end_to_end_on_tiny_model(tiny_dir, tmp_path, capsys):
 
 
 def test_majority_row_needs_action_samples(tmp_path):
-    from huma.reasoning.evaluate import majority_row
+    from huma.reasoning.sft.evaluate import majority_row
 
     text_only = [s for s in make_samples(tmp_path, 2)]
     text_only = [type(s)(**{**s.__dict__, "task": Task.PERCEPTION, "plan": None}) for s in text_only]

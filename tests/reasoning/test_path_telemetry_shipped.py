@@ -47,7 +47,7 @@ def test_path_point_comes_from_the_observation_or_the_world():
     with pytest.raises(ReasonerError, match="path_point"):
         telemetry_from_obs({**OBS, "path_point": [1.0, 2.0, 3.0]})
 
-    from huma.bench.build import generate_procedural
+    from huma.sim.build_sets import generate_procedural
     from huma.policies.astar import heading_error, next_path_point
     from huma.sim.env import SocialNavEnv
     from huma.sim.generate import GeneratorConfig
@@ -65,7 +65,7 @@ def test_path_point_comes_from_the_observation_or_the_world():
 @pytest.fixture(scope="module")
 def shipped():
     pytest.importorskip("transformers", reason="the shipped reasoner runs on the [vlm] extra (transformers)")
-    from huma.policies.vlm import make_reasoner
+    from huma.hybrid.reasoners import make_reasoner
 
     reasoner = make_reasoner("shipped")
     yield reasoner
@@ -74,7 +74,7 @@ def shipped():
 
 @pytest.mark.parametrize("policy", ["vlm", "huma"])
 def test_shipped_reasoners_are_small_and_complete(policy):
-    from huma.policies.vlm import shipped_reasoner_dir
+    from huma.hybrid.reasoners import shipped_reasoner_dir
 
     root = shipped_reasoner_dir(policy)
     for name in ("config.json", "model.safetensors", "tokenizer.json", "processor_config.json"):
@@ -95,7 +95,7 @@ def test_shipped_reasoner_gives_a_complete_plan(shipped):
 
 def test_the_hybrids_shipped_reasoner_reads_the_people_and_answers_one_action():
     pytest.importorskip("transformers", reason="the shipped reasoner runs on the [vlm] extra (transformers)")
-    from huma.policies.huma import make_huma_policy
+    from huma.hybrid.controller import make_huma_policy
 
     hybrid = make_huma_policy(fast_policy="astar")  # --reasoner shipped, plan length 8 asked
     reasoner = hybrid.reasoner

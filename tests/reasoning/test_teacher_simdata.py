@@ -5,13 +5,13 @@ import pytest
 
 from huma.actions import Action
 from huma.reasoning import Mode, PlanStatus, ReasonerConfig, ReasonerError, parse_plan
-from huma.reasoning.data import load_jsonl
+from huma.reasoning.sft.data import load_jsonl
 from huma.reasoning.prompt import Task
 from huma.reasoning.templates import HumanView, Situation, answers
 
 pytest.importorskip("huma.policies.teacher", reason="the simulator's teacher is not available")
 from huma.reasoning.backends.teacher_backend import TeacherReasoner, situation_from_state  # noqa: E402
-from huma.reasoning.simdata import MakeDataConfig, make_data, scene_splits  # noqa: E402
+from huma.hybrid.rollout_data import MakeDataConfig, make_data, scene_splits  # noqa: E402
 
 
 def test_templates_read_back_through_the_parser():
@@ -40,7 +40,7 @@ def test_situation_is_in_robot_frame():
 
 
 def test_teacher_reasoner_in_the_simulator():
-    from huma.bench.build import generate_procedural
+    from huma.sim.build_sets import generate_procedural
     from huma.sim.env import SocialNavEnv
     from huma.sim.generate import GeneratorConfig
 
@@ -94,7 +94,7 @@ def test_make_data_can_leave_the_people_line_out(tmp_path):
 
 def test_hybrid_driver_records_the_hybrids_own_states(tmp_path):
     from huma.policies import make_policy
-    from huma.reasoning.simdata import load_source_episodes
+    from huma.hybrid.rollout_data import load_source_episodes
     from huma.sim.env import SocialNavEnv, run_episode
 
     cfg = MakeDataConfig(out=str(tmp_path), layouts=(0, 1), episodes_per_layout=1, max_steps=25, ordinary_share=1.0,

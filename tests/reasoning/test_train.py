@@ -9,7 +9,7 @@ from conftest import make_samples  # noqa: E402
 from huma.reasoning import Prompt, ReasonerError  # noqa: E402
 from huma.reasoning.backends.transformers_backend import TransformersConfig, TransformersReasoner  # noqa: E402
 from huma.reasoning.qwen import attach_adapter, image_size_kwargs, load_model, load_processor  # noqa: E402
-from huma.reasoning.train import TrainConfig, checkpoints, collate, train  # noqa: E402
+from huma.reasoning.sft.train import TrainConfig, checkpoints, collate, train  # noqa: E402
 
 KW = image_size_kwargs(128 * 128, 256 * 256)
 
@@ -83,7 +83,7 @@ def test_full_finetune_saves_model_dir(tiny_dir, tmp_path):
 
 
 def test_adapter_for_another_base_is_a_clear_error(tiny_dir, tmp_path):
-    from huma.reasoning.tiny import TinySpec, build_tiny
+    from huma.reasoning.sft.tiny import TinySpec, build_tiny
 
     other = build_tiny(tmp_path / "other", TinySpec(hidden=32, intermediate=64, heads=2, kv_heads=1), seed=1)
     cfg = TrainConfig(model=str(other), out=str(tmp_path / "o"), max_steps=1, grad_accum=1)
@@ -95,7 +95,7 @@ def test_adapter_for_another_base_is_a_clear_error(tiny_dir, tmp_path):
 
 
 def test_params_cli_prints_paper_lora_count(capsys):
-    from huma.reasoning.cli import main
+    from huma.cli.main import main
 
     assert main(["vlm", "params", "--model-config", "qwen3-vl-2b"]) == 0
     out = capsys.readouterr().out

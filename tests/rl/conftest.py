@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from huma.policies import rl
+from huma.rl import net as rl
 
 TINY = rl.NetConfig(name="tiny", block="basic", layers=(1, 1, 1, 1), base_planes=4, ngroups=2,
                     encoder_input=32, compressed_size=64, visual_size=32, hidden_size=32)

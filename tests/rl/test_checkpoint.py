@@ -3,7 +3,7 @@ import pickle
 import pytest
 import torch
 
-from huma.policies import rl
+from huma.rl import net as rl
 from huma.rl import checkpoint as ckpt
 
 

@@ -13,7 +13,7 @@ WORKER = textwrap.dedent('''
     import json, sys
     import torch
     from safetensors.torch import save_file
-    from huma.policies import rl
+    from huma.rl import net as rl
     from huma.rl.ddppo import init_distributed, shutdown
     from huma.rl.toyenv import ToyGoalEnv
     from huma.rl.train import TrainConfig, Trainer, with_overrides

@@ -6,7 +6,8 @@ import torch
 
 from huma.actions import RL_ACTIONS, Action
 from huma.errors import HumaError
-from huma.policies import rl
+from huma.rl import net as rl
+from huma.rl import policy as rl_policy
 
 
 def test_goal_encoding_matches_hand_computed_values():
@@ -157,7 +158,7 @@ def _obs(seed: int) -> dict:
 def test_rl_policy_argmax_sampling_and_reset(tiny):
     torch.manual_seed(0)
     net = rl.PointNavNet(tiny)
-    argmax = rl.RLPolicy(net, deterministic=True)
+    argmax = rl_policy.RLPolicy(net, deterministic=True)
     first = [argmax.act(_obs(i), {}) for i in range(4)]
     assert all(isinstance(a, Action) and a in RL_ACTIONS for a in first)
     argmax.reset({})
@@ -166,7 +167,7 @@ def test_rl_policy_argmax_sampling_and_reset(tiny):
     with torch.no_grad():
         net.actor.weight.zero_()
         net.actor.bias.copy_(torch.tensor([0.0, 0.0, 0.0, 0.0]))
-    sampler = rl.RLPolicy(net, deterministic=False, seed=1)
+    sampler = rl_policy.RLPolicy(net, deterministic=False, seed=1)
     drawn = {sampler.act(_obs(0), {}) for _ in range(40)}
     assert len(drawn) == 4
 
@@ -227,12 +228,12 @@ def test_escape_stuck_samples_eight_actions_once_no_progress_is_made(tiny):
     with torch.no_grad():
         net.actor.weight.zero_()
         net.actor.bias.copy_(torch.tensor([0.0, 0.1, 0.0, 0.0]))  # argmax FORWARD, softmax nearly flat
-    policy = rl.RLPolicy(net, deterministic=True, seed=3, escape_stuck=StuckConfig(turns=None, steps=10))
-    got = [policy.act(_obs(0), {}) for _ in range(10 + rl.ESCAPE_STEPS + 2)]  # the goal never gets closer
+    policy = rl_policy.RLPolicy(net, deterministic=True, seed=3, escape_stuck=StuckConfig(turns=None, steps=10))
+    got = [policy.act(_obs(0), {}) for _ in range(10 + rl_policy.ESCAPE_STEPS + 2)]  # the goal never gets closer
     assert got[:10] == [Action.FORWARD] * 10  # step 10 is the 10th without progress
-    assert len(set(got[10:10 + rl.ESCAPE_STEPS])) > 1  # sampled
-    assert got[10 + rl.ESCAPE_STEPS:] == [Action.FORWARD] * 2  # argmax again, counting afresh from step 10
-    plain = rl.RLPolicy(net, deterministic=True)
+    assert len(set(got[10:10 + rl_policy.ESCAPE_STEPS])) > 1  # sampled
+    assert got[10 + rl_policy.ESCAPE_STEPS:] == [Action.FORWARD] * 2  # argmax again, counting afresh from step 10
+    plain = rl_policy.RLPolicy(net, deterministic=True)
     assert [plain.act(_obs(0), {}) for _ in range(30)] == [Action.FORWARD] * 30
 
 
@@ -265,8 +266,8 @@ def test_escape_never_samples_stop(tiny):
     with torch.no_grad():
         net.actor.weight.zero_()
         net.actor.bias.copy_(torch.tensor([0.0, 0.1, 0.0, 0.0]))  # STOP about as likely as a turn
-    policy = rl.RLPolicy(net, deterministic=True, seed=3, escape_stuck=StuckConfig(turns=None, steps=1))
+    policy = rl_policy.RLPolicy(net, deterministic=True, seed=3, escape_stuck=StuckConfig(turns=None, steps=1))
     got = [policy.act(_obs(0), {}) for _ in range(100)]  # stuck again one step after each escape
     assert Action.STOP not in got and {Action.LEFT, Action.RIGHT} <= set(got)
-    sampled = rl.RLPolicy(net, deterministic=False, seed=3)  # plain sampling still may STOP
+    sampled = rl_policy.RLPolicy(net, deterministic=False, seed=3)  # plain sampling still may STOP
     assert Action.STOP in [sampled.act(_obs(0), {}) for _ in range(100)]

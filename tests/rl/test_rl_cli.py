@@ -1,7 +1,8 @@
 import argparse
 
 from huma.rl import checkpoint as ckpt
-from huma.rl.cli import main, register, register_train
+from huma.cli.main import main
+from huma.cli.train import register, register_train
 
 
 def toy_run(algorithm, run, total_steps, *extra):
@@ -37,7 +38,7 @@ def test_bad_checkpoint_is_a_one_line_error(tmp_path, capsys):
     bad.write_bytes(b"\x80\x04not safetensors")
     assert main(["rl", "export", str(bad), str(tmp_path / "o.safetensors")]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: ") and "x.pth" in err and err.count("\n") == 1
+    assert err.startswith("huma: error: ") and "x.pth" in err and err.count("\n") == 1
 
 
 def test_register_functions_build_parsers():

@@ -5,7 +5,7 @@ import pytest
 
 from huma.actions import RL_ACTIONS
 from huma.policies import make_policy
-from huma.policies.rl import default_checkpoint_path
+from huma.rl.policy import default_checkpoint_path
 from huma.rl import checkpoint as ckpt
 
 SHIPPED = default_checkpoint_path()

@@ -84,8 +84,8 @@ def test_policy_expert_passes_cost_weights_to_every_teacher_and_labels_with_them
 
 def test_reward_overrides_reach_every_world_and_bad_ones_are_refused(tmp_path):
     from huma.errors import HumaError
-    from huma.cli import build_parser
-    from huma.rl.cli import config_from_args
+    from huma.cli.main import build_parser
+    from huma.cli.train import config_from_args
 
     argv = ["train", "rl", "--run-dir", str(tmp_path), "--reward", "proximity=0.05", "--reward", "proximity_range=1"]
     cfg = config_from_args(build_parser().parse_args(argv), "ppo")
@@ -110,9 +110,9 @@ def test_reward_overrides_reach_every_world_and_bad_ones_are_refused(tmp_path):
 
 
 def test_teacher_fields_reach_the_training_expert_and_misuse_is_refused(tmp_path):
-    from huma.cli import build_parser
+    from huma.cli.main import build_parser
     from huma.errors import HumaError
-    from huma.rl.cli import config_from_args, make_envs
+    from huma.cli.train import config_from_args, make_envs
 
     def parse(*extra):
         return build_parser().parse_args(["train", "bc", "--run-dir", str(tmp_path), "--episodes", "smoke",

@@ -3,8 +3,8 @@ import json
 import pytest
 import torch
 
-from huma.cli import main
-from huma.policies import rl
+from huma.cli.main import main
+from huma.rl import net as rl
 from huma.rl import checkpoint as ckpt
 from huma.rl.soup import average_networks, normalised_coefficients
 

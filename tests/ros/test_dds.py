@@ -170,7 +170,7 @@ def test_missing_cyclonedds_gives_the_install_hint():
             import huma.ros.node
         except ImportError as error:
             print(error)
-        from huma.cli import main
+        from huma.cli.main import main
         sys.exit(main(["ros", "run", "--policy", "rl"]))
     """)
     out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, PYTHONPATH=SRC), timeout=60,

@@ -114,7 +114,7 @@ def test_rclpy_robot_is_driven_by_the_huma_node(tmp_path):
     domain = str(random.randint(100, 230))
     profile = tmp_path / "fastdds_loopback.xml"
     profile.write_text(FASTDDS_LOOPBACK)
-    node = subprocess.Popen([sys.executable, "-m", "huma.ros", "run", "--policy", "test_ros_cli:Forward", "--use-map"],
+    node = subprocess.Popen([sys.executable, "-m", "huma.cli", "ros", "run", "--policy", "test_ros_cli:Forward", "--use-map"],
                             env=dict(os.environ, PYTHONPATH=os.pathsep.join([SRC, str(HERE)]), ROS_DOMAIN_ID=domain),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

@@ -1,4 +1,4 @@
-"""``python -m huma.ros run`` as a real process: it drives, then SIGINT/SIGTERM end it with zero velocity."""
+"""``python -m huma.cli ros run`` as a real process: it drives, then SIGINT/SIGTERM end it with zero velocity."""
 
 import os
 import random
@@ -15,7 +15,7 @@ pytest.importorskip("cyclonedds")
 
 from huma.actions import Action  # noqa: E402
 from huma.ros import compose  # noqa: E402
-from huma.ros.cli import main  # noqa: E402
+from huma.cli.main import main  # noqa: E402
 from huma.ros.dds import SENSOR_QOS, DdsBus, DdsSettings  # noqa: E402
 from huma.ros.msgs import Image, Odometry, PoseStamped, Twist  # noqa: E402
 
@@ -42,7 +42,7 @@ class Forward:
 def test_node_process_drives_then_stops_on_signal(sig):
     domain = random.randint(100, 230)
     node = subprocess.Popen(
-        [sys.executable, "-m", "huma.ros", "run", "--policy", "test_ros_cli:Forward", "--policy-arg", "speed_hint=0.5",
+        [sys.executable, "-m", "huma.cli", "ros", "run", "--policy", "test_ros_cli:Forward", "--policy-arg", "speed_hint=0.5",
          "--domain-id", str(domain), "--no-humans", "--forward-mps", "0.25"],
         env=dict(os.environ, PYTHONPATH=os.pathsep.join([SRC, str(HERE)])), stdout=subprocess.PIPE,
         stderr=subprocess.PIPE, text=True)
@@ -75,8 +75,8 @@ def test_node_process_drives_then_stops_on_signal(sig):
 
 
 def test_cli_errors_are_one_line(capsys, tmp_path):
-    assert main(["replay", str(tmp_path / "missing.mcap"), str(tmp_path / "o.mcap"), "--policy", "nope:Nothing"]) == 2
+    assert main(["ros", "replay", str(tmp_path / "missing.mcap"), str(tmp_path / "o.mcap"), "--policy", "nope:Nothing"]) == 2
     assert "cannot import Nothing from nope" in capsys.readouterr().err
-    assert main(["replay", str(tmp_path / "missing.mcap"), str(tmp_path / "o.mcap"), "--policy", "test_ros_cli:Forward",
+    assert main(["ros", "replay", str(tmp_path / "missing.mcap"), str(tmp_path / "o.mcap"), "--policy", "test_ros_cli:Forward",
                  "--depth-size", "big"]) == 2
     assert "--depth-size must look like 128x128" in capsys.readouterr().err

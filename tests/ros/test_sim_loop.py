@@ -22,7 +22,7 @@ from huma.policies.goal_seeker import GoalSeekerPolicy  # noqa: E402
 from huma.sim.episodes import save_episodes  # noqa: E402
 from huma.sim.generate import EpisodeGenerator, GeneratorConfig  # noqa: E402
 from huma.sim.scenes import load_scene, procgen_scene_id  # noqa: E402
-from huma.config import make_world_config  # noqa: E402
+from huma.sim.config import make_world_config  # noqa: E402
 from huma.ros.dds import DdsBus, DdsSettings  # noqa: E402
 from huma.ros.node import NavigationNode, NodeRunner  # noqa: E402
 from huma.ros.settings import NodeConfig  # noqa: E402
@@ -64,7 +64,7 @@ def test_closed_loop_episode_matches_in_process(tmp_path, make, use_map):
     node.start()
     try:
         sim = subprocess.run(
-            [sys.executable, "-m", "huma.ros", "sim", "--episodes", str(episode_file), "--seed", "0",
+            [sys.executable, "-m", "huma.cli", "ros", "sim", "--episodes", str(episode_file), "--seed", "0",
              "--domain-id", str(settings.domain_id), "--out", str(tmp_path / "run")],
             env=dict(os.environ, PYTHONPATH=SRC), timeout=120, capture_output=True, text=True)
     finally:

@@ -5,7 +5,7 @@ import math
 import pytest
 
 from huma.actions import Action
-from huma.config import StepConfig
+from huma.sim.config import StepConfig
 from huma.errors import HumaError
 from huma.ros.twist import ActionMap, motion_action
 

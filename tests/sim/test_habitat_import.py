@@ -182,7 +182,7 @@ def test_missing_split_is_a_clear_error(tmp_path):
 def test_import_habitat_command(dataset, tmp_path, capsys):
     import argparse
 
-    from huma.sim.realism_cli import add_import_habitat
+    from huma.cli.pedestrians import add_import_habitat
 
     root, split, *_ = dataset
     parser = argparse.ArgumentParser(prog="huma")

@@ -199,7 +199,7 @@ def test_bad_input_gives_one_clear_line(call, message):
 def test_layouts_command_draws_a_gallery_and_rejects_a_bad_kind(tmp_path, capsys):
     import argparse
 
-    from huma.sim.procgen import register
+    from huma.cli.layouts import register
 
     parser = argparse.ArgumentParser(prog="huma")
     register(parser.add_subparsers())

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from huma.config import CrowdConfig, StepConfig
+from huma.sim.config import CrowdConfig, StepConfig
 from huma.errors import HumaError, InputError
 from huma.sim.crowd.replay import ReplayCrowd, generate_replay_episodes, main_flow
 from huma.sim.episodes import read_episode_file, save_episodes
@@ -158,7 +158,7 @@ def test_stats_command_prints_the_table(tmp_path, capsys):
     import argparse
     import json
 
-    from huma.sim.realism_cli import register
+    from huma.cli.pedestrians import register
 
     street(tmp_path)
     parser = argparse.ArgumentParser(prog="huma")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from huma.actions import Action
-from huma.config import CrowdConfig, WorldConfig, make_world_config
+from huma.sim.config import CrowdConfig, WorldConfig, make_world_config
 from huma.errors import HumaError
 from huma.sim.episodes import Episode, HumanSpec
 from huma.sim.generate import EpisodeGenerator

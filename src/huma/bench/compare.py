@@ -31,7 +31,7 @@ import numpy as np
 
 from huma.bench.runner import RESULTS_FILE, read_rows
 from huma.errors import HumaError
-from huma.metrics import OUTCOMES, SUMMARY_KEYS, outcome
+from huma.sim.metrics import OUTCOMES, SUMMARY_KEYS, outcome
 
 METRIC_NAMES = dict(zip(SUMMARY_KEYS, ("SR", "SPL", "PSC", "H-Coll")))
 UNITS = ("scene", "episode")

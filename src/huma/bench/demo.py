@@ -14,9 +14,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from huma.bench.runner import RESULTS_FILE, PolicySpec, evaluate, summarize
-from huma.bench.sets import load_episode_set
+from huma.sim.sets import load_episode_set
 from huma.bench.tables import markdown_table
-from huma.config import WorldConfig
+from huma.sim.config import WorldConfig
 
 DEMO_METHODS = (PolicySpec("huma"), PolicySpec("rl"))
 COLUMNS = ["method", "episodes", "SR", "SPL", "PSC", "H-Coll", "steps/s", "vlm_calls", "vlm_step_share", "vlm_ms_per_call"]

@@ -30,8 +30,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from huma.bench.runner import PolicySpec
-from huma.bench.switch import SwitchConfig
-from huma.bench.timing import PAPER_LATENCY_S
+from huma.hybrid.switch import SwitchConfig
+from huma.hybrid.timing import PAPER_LATENCY_S
 from huma.reasoning.fuse import Modality
 
 METRICS = ("SR", "SPL", "PSC", "H-Coll")
@@ -66,11 +66,11 @@ class Run:
         if weights:
             recipe["weights"] = weights
         if self.spec.name == "huma":
-            from huma.policies.huma import HumaConfig
+            from huma.hybrid.controller import HumaConfig
 
             recipe["defaults"] = asdict(HumaConfig())
         if self.spec.name == "rl":
-            from huma.policies.rl import ESCAPE_STEPS
+            from huma.rl.policy import ESCAPE_STEPS
             from huma.policies.stuck import StuckConfig
 
             recipe["defaults"] = {"escape": asdict(StuckConfig()), "escape_steps": ESCAPE_STEPS}
@@ -101,11 +101,11 @@ def weights_digests(spec: PolicySpec) -> dict:
     """Digests of the RL checkpoint and the reasoner weights (and adapter) a policy recipe loads."""
     kw, out = spec.kwargs, {}
     if spec.name == "rl" or (spec.name == "huma" and kw.get("fast_policy", "rl") == "rl"):
-        from huma.policies.rl import default_checkpoint_path
+        from huma.rl.policy import default_checkpoint_path
 
         out["checkpoint"] = _digest(str(kw.get("checkpoint") or default_checkpoint_path()))
     if spec.name in ("huma", "vlm"):
-        from huma.policies.vlm import shipped_reasoner_dir
+        from huma.hybrid.reasoners import shipped_reasoner_dir
 
         reasoner = kw.get("reasoner") or "shipped"
         model = shipped_reasoner_dir(spec.name) if reasoner == "shipped" else kw.get("model") if reasoner == "transformers" else None

@@ -17,9 +17,9 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from huma.config import WorldConfig
+from huma.sim.config import WorldConfig
 from huma.errors import HumaError
-from huma.metrics import aggregate
+from huma.sim.metrics import aggregate
 from huma.sim.episodes import Episode
 
 RESULTS_FILE = "episodes.jsonl"

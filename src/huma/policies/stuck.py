@@ -8,7 +8,7 @@ Stuck means either of (each optional):
 
 A recurrent policy taking its argmax can lock into a cycle, turning on the spot or circling a
 room until the episode times out (docs/rl-experiments.md). The hybrid asks its reasoner then
-(``huma.policies.huma``), and the RL policy can sample its way out (``RLPolicy(escape_stuck=...)``).
+(``huma.hybrid.controller``), and the RL policy can sample its way out (``RLPolicy(escape_stuck=...)``).
 """
 
 from __future__ import annotations

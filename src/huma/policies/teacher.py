@@ -41,7 +41,7 @@ import numpy as np
 from numba import njit
 
 from huma.actions import Action, last_action_from_obs
-from huma.config import parse_field_overrides
+from huma.sim.config import parse_field_overrides
 from huma.errors import HumaError
 from huma.policies.astar import AStarPolicy, next_path_point
 from huma.sim import geodesic

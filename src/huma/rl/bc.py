@@ -32,7 +32,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from huma.policies.rl import AuxHeads, PointNavNet
+from huma.rl.net import AuxHeads, PointNavNet
 from huma.rl.ppo import GradSync
 from huma.rl.storage import RolloutStorage
 

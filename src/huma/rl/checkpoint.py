@@ -26,7 +26,7 @@ from safetensors.torch import load_file, save_file
 from torch import nn
 
 from huma.errors import HumaError
-from huma.policies.rl import NetConfig, PointNavNet
+from huma.rl.net import NetConfig, PointNavNet
 
 FORMAT = "huma-rl-1"
 _MAX_KEYS_SHOWN = 8

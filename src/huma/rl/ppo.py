@@ -18,7 +18,7 @@ import torch
 from torch import nn
 from torch.distributions import Categorical
 
-from huma.policies.rl import AuxHeads, PointNavNet
+from huma.rl.net import AuxHeads, PointNavNet
 from huma.rl.storage import Minibatch, RolloutStorage
 
 

@@ -13,7 +13,7 @@ from dataclasses import replace
 import numpy as np
 
 from huma.actions import RL_ACTIONS
-from huma.config import RewardConfig
+from huma.sim.config import RewardConfig
 from huma.errors import HumaError
 from huma.sim.vector import BatchedEnv
 
@@ -64,8 +64,8 @@ def make_sim_envs(episodes: str, num_envs: int, seed: int, crowd: str = "falcon"
 
     ``expert_overrides``: constructor arguments of the expert (e.g. the teacher's cost weights);
     ``reward_overrides``: other ``RewardConfig`` fields (the collision charge has its argument)."""
-    from huma.bench.sets import load_episode_set
-    from huma.config import make_world_config
+    from huma.sim.sets import load_episode_set
+    from huma.sim.config import make_world_config
 
     if "human_collision" in (reward_overrides or {}):
         raise HumaError("reward override human_collision: set it with human_collision_penalty "

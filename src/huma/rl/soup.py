@@ -21,7 +21,7 @@ from typing import Sequence
 
 import torch
 
-from huma.policies.rl import PointNavNet
+from huma.rl.net import PointNavNet
 from huma.rl.checkpoint import CheckpointError, load_inference, save_inference
 
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import torch
 
-from huma.policies.rl import FUTURE_CORNERS, MAX_HUMANS
+from huma.rl.net import FUTURE_CORNERS, MAX_HUMANS
 
 
 @dataclass

@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from huma.actions import Action
-from huma.policies.rl import FUTURE_CORNERS, MAX_HUMANS, PAD_VALUE
+from huma.rl.net import FUTURE_CORNERS, MAX_HUMANS, PAD_VALUE
 
 
 class ToyGoalEnv:

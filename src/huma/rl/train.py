@@ -35,9 +35,9 @@ import torch
 import torch.nn.functional as F
 from torch.distributions import Categorical
 
-from huma.config import RewardConfig
+from huma.sim.config import RewardConfig
 from huma.errors import HumaError
-from huma.policies.rl import (FUTURE_CORNERS, MAX_HUMANS, PAD_VALUE, AuxConfig, AuxHeads, NetConfig, PointNavNet,
+from huma.rl.net import (FUTURE_CORNERS, MAX_HUMANS, PAD_VALUE, AuxConfig, AuxHeads, NetConfig, PointNavNet,
                              get_net_config)
 from huma.rl import checkpoint as ckpt
 from huma.rl.bc import BCConfig, BehaviourCloning, Expert, dagger_behaviour

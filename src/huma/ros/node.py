@@ -67,7 +67,7 @@ class Command:
 def _policy_status(policy: Any) -> dict:
     """Mode, PSC_W and plan for the status topic.
 
-    The hybrid (``huma.policies.huma.HumaPolicy``) exposes who is in control (``control``: rl,
+    The hybrid (``huma.hybrid.controller.HumaPolicy``) exposes who is in control (``control``: rl,
     vlm or wait), its switch (``trigger.psc_w``) and the queued plan (``queue.actions``); any
     other policy is reported as RL with no PSC_W and no plan.
     """
@@ -262,7 +262,7 @@ class NavigationNode:
         over ``PREDICTION_S`` (a people tracker's usual motion model), or the current position
         for someone standing still.
         """
-        from huma.config import StepConfig, WorldConfig
+        from huma.sim.config import StepConfig, WorldConfig
         from huma.sim.world import WorldState
 
         amap = self.config.actions

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 
 from huma.actions import Action
-from huma.config import StepConfig
+from huma.sim.config import StepConfig
 from huma.errors import HumaError
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from gymnasium import spaces
 
 from huma.actions import Action
-from huma.config import WorldConfig
+from huma.sim.config import WorldConfig
 from huma.sim.episodes import Episode, scene_seed_key
 from huma.sim.generate import check_episode
 from huma.sim.scenes import load_episode_scene
@@ -54,7 +54,7 @@ class SocialNavEnv(gym.Env):
         privileged_state: bool = True,
     ):
         if episodes is None:
-            from huma.bench.sets import load_episode_set
+            from huma.sim.sets import load_episode_set
 
             episodes = load_episode_set("smoke")
         if not episodes:

@@ -28,10 +28,7 @@ How a layout is made (all in integer 5 cm cells, all draws from one seeded gener
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -888,7 +885,7 @@ def generate_layout(seed: int, kind: str = "home", config: ProcgenConfig | None 
 
 
 # ---------------------------------------------------------------------------------------------
-# Command line: `huma layouts` (or `python -m huma.sim.procgen`) prints layouts and draws a gallery
+# A picture of the layouts (``huma layouts --out``)
 
 
 def plot_gallery(layouts: list[Layout], path: str | Path, columns: int = 3) -> None:
@@ -918,49 +915,3 @@ def plot_gallery(layouts: list[Layout], path: str | Path, columns: int = 3) -> N
     fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.6, label="obstacle height (m)")
     fig.savefig(path, dpi=110)
     plt.close(fig)
-
-
-def _layouts_command(args: argparse.Namespace) -> int:
-    try:
-        for seed in args.seeds:  # a bad kind fails before anything is printed
-            resolve_kind(seed, args.kind)
-        layouts = []
-        print(f"{'kind':<12}{'seed':>6}{'area m2':>9}{'rooms':>7}{'doors':>7}{'boxes':>7}{'ms':>8}")
-        for seed in args.seeds:
-            start = time.perf_counter()
-            layout = generate_layout(seed, args.kind)
-            ms = (time.perf_counter() - start) * 1e3
-            layouts.append(layout)
-            print(f"{layout.kind:<12}{seed:>6}{layout.area:>9.1f}{len(layout.rooms):>7}{len(layout.doors):>7}{len(layout.boxes):>7}{ms:>8.1f}")
-        if args.out is not None:
-            plot_gallery(layouts, args.out)
-            print(f"wrote {args.out}")
-    except (InputError, OSError) as error:
-        print(f"huma layouts: {error}", file=sys.stderr)
-        return 2
-    return 0
-
-
-def _seed(text: str) -> int:
-    if not text.isdigit():
-        raise argparse.ArgumentTypeError(f"a seed is an integer >= 0, got {text!r}")
-    return int(text)
-
-
-def _add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--kind", default="mixed", help="home, office, open_office or mixed (default: mixed)")
-    parser.add_argument("--seeds", type=_seed, nargs="+", default=[0, 1, 2, 3, 5, 9], help="layout seeds")
-    parser.add_argument("--out", type=Path, default=None, help="write a PNG gallery of the layouts here")
-    parser.set_defaults(func=_layouts_command)
-
-
-def register(subparsers) -> None:
-    """Add ``huma layouts``: generate procedural layouts, print their sizes, draw a gallery."""
-    _add_arguments(subparsers.add_parser("layouts", help="generate procedural indoor layouts and draw a gallery"))
-
-
-if __name__ == "__main__":
-    _parser = argparse.ArgumentParser(prog="python -m huma.sim.procgen", description=register.__doc__)
-    _add_arguments(_parser)
-    _args = _parser.parse_args()
-    raise SystemExit(_args.func(_args))

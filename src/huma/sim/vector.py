@@ -11,7 +11,7 @@ import os
 
 import numpy as np
 
-from huma.config import WorldConfig
+from huma.sim.config import WorldConfig
 from huma.sim.env import SocialNavEnv, observation_space
 from huma.sim.episodes import Episode
 

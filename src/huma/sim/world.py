@@ -19,9 +19,9 @@ import numpy as np
 from numba import njit
 
 from huma.actions import Action
-from huma.config import WorldConfig
-from huma.metrics import EpisodeMetrics, local_geodesic, local_geodesic_patch
-from huma.rewards import social_reward
+from huma.sim.config import WorldConfig
+from huma.sim.metrics import EpisodeMetrics, local_geodesic, local_geodesic_patch
+from huma.sim.rewards import social_reward
 from huma.sim import geodesic
 from huma.sim.crowd import make_crowd
 from huma.sim.episodes import Episode, wrap_angle

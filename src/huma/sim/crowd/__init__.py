@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from huma.config import CrowdConfig, StepConfig
+from huma.sim.config import CrowdConfig, StepConfig
 
 
 def make_crowd(config: CrowdConfig, step: StepConfig):

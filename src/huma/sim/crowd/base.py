@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from huma.config import CrowdConfig, StepConfig
+from huma.sim.config import CrowdConfig, StepConfig
 from huma.sim.episodes import HumanSpec
 from huma.sim.scene import Scene
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from huma.config import RewardConfig
+from huma.sim.config import RewardConfig
 
 
 def social_reward(

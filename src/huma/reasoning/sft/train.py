@@ -31,7 +31,7 @@ from typing import Any
 
 from huma.reasoning import qwen
 from huma.reasoning.card import card_from_user_texts, write_prompt_card
-from huma.reasoning.data import Sample
+from huma.reasoning.sft.data import Sample
 from huma.reasoning.prompt import Prompt
 
 LORA_TARGETS = ("q_proj", "k_proj", "v_proj", "o_proj", "gate_proj", "up_proj", "down_proj")

@@ -3,28 +3,26 @@
 The same command runs on one process or under ``torchrun`` (DD-PPO)::
 
     huma train rl --config small --run-dir runs/small --bc-warmstart 300000
-    torchrun --nproc_per_node 2 -m huma.rl.cli train rl --run-dir runs/ddp
+    torchrun --nproc_per_node 2 -m huma.cli train rl --run-dir runs/ddp
     huma train rl --run-dir runs/small --resume
 
 Wiring: ``register(subparsers)`` adds the top-level ``rl`` command; ``register_train(train_subparsers)``
-adds ``rl`` and ``bc`` under an existing ``huma train``. ``python -m huma.rl.cli`` offers both
-without the main CLI (``train rl``, ``train bc``, ``rl params``).
+adds ``rl`` and ``bc`` under an existing ``huma train``. ``torchrun -m huma.cli`` runs the whole ``huma``
+command on each rank.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
-import sys
 from dataclasses import fields
 from pathlib import Path
 
 import torch
 
-from huma.config import RewardConfig, parse_field_overrides
+from huma.sim.config import RewardConfig, parse_field_overrides
 from huma.errors import HumaError
-from huma.policies.rl import AuxConfig, NET_CONFIGS, parameter_table
+from huma.rl.net import AuxConfig, NET_CONFIGS, parameter_table
 from huma.rl.bc import STUDENT_ACTIONS, BCConfig
 from huma.rl.ppo import PPOConfig
 from huma.rl.train import TrainConfig, Trainer, with_overrides
@@ -257,22 +255,3 @@ def _has_checkpoint(run_dir: Path) -> bool:
 
     return latest_checkpoint(run_dir) is not None
 
-
-def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry point (``python -m huma.rl.cli``), also what ``torchrun -m`` runs."""
-    parser = argparse.ArgumentParser(prog="huma")
-    sub = parser.add_subparsers(dest="command", required=True)
-    train = sub.add_parser("train", help="training")
-    register_train(train.add_subparsers(dest="train_command", required=True))
-    register(sub)
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except HumaError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    sys.exit(main())

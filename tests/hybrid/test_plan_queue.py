@@ -3,7 +3,7 @@ import pytest
 
 from huma.actions import Action
 from huma.errors import HumaError
-from huma.policies.plan_queue import PlanQueue, QueueConfig, forward_clearance
+from huma.hybrid.plan_queue import PlanQueue, QueueConfig, forward_clearance
 
 F, L, R, S, P = Action.FORWARD, Action.LEFT, Action.RIGHT, Action.STOP, Action.PAUSE
 
@@ -93,7 +93,7 @@ def test_a_plan_that_would_spin_past_a_full_circle_is_dropped():
 
 
 def test_the_hybrid_hands_a_spinning_plan_back_to_rl_for_n_steps():
-    from huma.policies.huma import HumaConfig, HumaPolicy
+    from huma.hybrid.controller import HumaConfig, HumaPolicy
     from huma.reasoning.plan import format_plan, parse_plan
     from huma.reasoning.reasoner import Reasoner, ReasonerResult
 

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from huma.actions import Action
-from huma.config import WorldConfig
-from huma.metrics import EpisodeMetrics, aggregate, outcome_breakdown, psc, spl
+from huma.sim.config import WorldConfig
+from huma.sim.metrics import EpisodeMetrics, aggregate, outcome_breakdown, psc, spl
 from huma.sim.episodes import Episode, HumanSpec
 from huma.sim.world import World
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from huma.cli import main
-from huma.config import WorldConfig
+from huma.cli.main import main
+from huma.sim.config import WorldConfig
 from huma.sim.mapio import write_ros_map
 from huma.sim.render import DepthCamera
 from huma.sim.vector import BatchedEnv
@@ -25,7 +25,7 @@ def map_episodes(tmp_path):
 
 def test_check_env(map_episodes):
     import huma.sim.env  # noqa: F401  (registers huma/SocialNav-v0)
-    from huma.bench.sets import load_episode_set
+    from huma.sim.sets import load_episode_set
 
     env = gym.make("huma/SocialNav-v0", episodes=load_episode_set(str(map_episodes)),
                    config=WorldConfig(camera=DepthCamera(32, 32)), privileged_state=False).unwrapped
@@ -36,7 +36,7 @@ def test_check_env(map_episodes):
 
 
 def test_batched_env_auto_resets(map_episodes):
-    from huma.bench.sets import load_episode_set
+    from huma.sim.sets import load_episode_set
 
     env = BatchedEnv(2, load_episode_set(str(map_episodes)), WorldConfig(camera=DepthCamera(16, 16), max_steps=5))
     obs, _ = env.reset()
@@ -98,7 +98,7 @@ def test_off_map_episode_is_one_line_before_running(map_episodes, tmp_path, caps
 
 
 def test_humans_override_adds_people_deterministically(map_episodes):
-    from huma.bench.sets import load_episode_set
+    from huma.sim.sets import load_episode_set
 
     a = load_episode_set(str(map_episodes), humans=4)
     b = load_episode_set(str(map_episodes), humans=4)
@@ -108,7 +108,7 @@ def test_humans_override_adds_people_deterministically(map_episodes):
 
 
 def test_process_batched_env_matches_in_process(map_episodes):
-    from huma.bench.sets import load_episode_set
+    from huma.sim.sets import load_episode_set
     from huma.sim.vector import ProcessBatchedEnv
 
     eps = load_episode_set(str(map_episodes))
@@ -131,7 +131,7 @@ def test_process_batched_env_matches_in_process(map_episodes):
 
 
 def test_process_batched_env_reports_a_dead_worker(map_episodes):
-    from huma.bench.sets import load_episode_set
+    from huma.sim.sets import load_episode_set
     from huma.sim.vector import ProcessBatchedEnv
 
     eps = load_episode_set(str(map_episodes))
@@ -159,7 +159,7 @@ def test_resume_after_a_torn_last_line(map_episodes, tmp_path):
 
 def test_builtin_evaluation_sets_use_disjoint_layouts():
     """val chooses, test only reports: neither may share a layout with the other or with training."""
-    from huma.bench.sets import BUILTIN_SETS, load_episode_set
+    from huma.sim.sets import BUILTIN_SETS, load_episode_set
 
     layouts = {name: {e.scene_id for e in load_episode_set(name)} for name in ("val", "test")}
     assert len(load_episode_set("test")) == 300 and len(layouts["test"]) == 30

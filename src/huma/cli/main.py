@@ -1,4 +1,4 @@
-"""The ``huma`` command: one entry point with subcommands.
+"""The ``huma`` command: the parser, the shared world and policy flags, and ``eval``/``compare``/``render``/``demo``/``episodes``.
 
 Every user-facing error is one line on stderr and exit status 2 (no traceback); ``--debug``
 shows the traceback.
@@ -13,14 +13,14 @@ from pathlib import Path
 
 from huma.errors import HumaError
 
-# sub-packages that add their own subcommands: module path -> register function name
-PLUGINS = (
-    "huma.rl.cli",
-    "huma.reasoning.cli",
-    "huma.ros.cli",
-    "huma.bench.cli_bench",
-    "huma.sim.procgen",
-    "huma.sim.realism_cli",
+# command groups in their own modules: module path -> register(subparsers)
+COMMAND_GROUPS = (
+    "huma.cli.train",
+    "huma.cli.vlm",
+    "huma.cli.ros",
+    "huma.cli.bench",
+    "huma.cli.layouts",
+    "huma.cli.pedestrians",
 )
 
 
@@ -43,7 +43,7 @@ def add_world_arguments(p: argparse.ArgumentParser) -> None:
 def world_config_from_args(args):
     from dataclasses import replace
 
-    from huma.config import make_world_config
+    from huma.sim.config import make_world_config
 
     cfg = make_world_config(
         args.step_preset, args.crowd_preset, crowd_model=args.crowd,
@@ -117,9 +117,9 @@ def policy_spec_from_args(args):
 # ------------------------------------------------------------------ commands
 def cmd_eval(args) -> int:
     from huma.bench.runner import evaluate, parse_shard, summarize
-    from huma.bench.sets import load_episode_set
+    from huma.sim.sets import load_episode_set
     from huma.bench.tables import markdown_table
-    from huma.metrics import outcome_breakdown
+    from huma.sim.metrics import outcome_breakdown
 
     if args.workers < 1:
         raise HumaError(f"--workers must be >= 1, got {args.workers}")
@@ -179,7 +179,7 @@ def preflight(episodes, source: str) -> None:
 
 
 def cmd_generate(args) -> int:
-    from huma.bench.build import generate_from_maps, generate_procedural
+    from huma.sim.build_sets import generate_from_maps, generate_procedural
     from huma.sim.episodes import save_episodes
     from huma.sim.generate import GeneratorConfig
 
@@ -214,7 +214,7 @@ def cmd_generate(args) -> int:
 
 
 def cmd_build_sets(args) -> int:
-    from huma.bench.build import build_builtin_sets
+    from huma.sim.build_sets import build_builtin_sets
 
     for p in build_builtin_sets(args.names or None):
         print(f"wrote {p}")
@@ -222,7 +222,7 @@ def cmd_build_sets(args) -> int:
 
 
 def _parse_episode_ref(ref: str, humans: int | None = None):
-    from huma.bench.sets import load_episode_set
+    from huma.sim.sets import load_episode_set
 
     name, _, index = ref.rpartition(":") if ref.rpartition(":")[2].isdigit() else (ref, "", "0")
     episodes = load_episode_set(name, humans=humans)
@@ -298,7 +298,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="geodesic start-goal distance range in metres")
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_generate)
-    from huma.sim.realism_cli import add_import_habitat
+    from huma.cli.pedestrians import add_import_habitat
 
     add_import_habitat(ep)
     p = ep.add_parser("build-sets", help="regenerate the built-in sets shipped in huma/assets/episodes")
@@ -315,18 +315,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     train = sub.add_parser("train", help="train policies: huma train rl | huma train bc")
     train_sub = train.add_subparsers(dest="train_command", required=True)
-    from huma.rl.cli import register_train
+    from huma.cli.train import register_train
 
     register_train(train_sub)
 
-    for module in PLUGINS:
-        try:
-            mod = importlib.import_module(module)
-        except ImportError as exc:
-            if exc.name and exc.name.startswith("huma"):
-                continue  # that part of huma is not there yet
-            raise
-        mod.register(sub)
+    for module in COMMAND_GROUPS:
+        importlib.import_module(module).register(sub)
     return parser
 
 
@@ -344,6 +338,3 @@ def main(argv: list[str] | None = None) -> int:
         print("huma: interrupted; re-run the same command to resume", file=sys.stderr)
         return 130
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -32,7 +32,7 @@ import cv2
 import numpy as np
 
 from huma.actions import Action
-from huma.reasoning.data import Sample, write_jsonl
+from huma.reasoning.sft.data import Sample, write_jsonl
 from huma.reasoning.fuse import FuseConfig, fuse
 from huma.reasoning.prompt import Task, Telemetry, build_prompt
 from huma.reasoning.reasoner import telemetry_from_obs
@@ -75,10 +75,10 @@ class MakeDataConfig:
 
 def load_source_episodes(config: MakeDataConfig):
     if config.episodes:
-        from huma.bench.sets import load_episode_set
+        from huma.sim.sets import load_episode_set
 
         return load_episode_set(config.episodes)
-    from huma.bench.build import generate_procedural
+    from huma.sim.build_sets import generate_procedural
     from huma.sim.generate import GeneratorConfig
 
     return generate_procedural(range(*config.layouts), config.episodes_per_layout, config.seed, GeneratorConfig(),
@@ -163,7 +163,7 @@ def make_driver(config: MakeDataConfig):
 
 def roll_out(config: MakeDataConfig, env, index: int, root: Path, teacher, rng: np.random.Generator,
              driver=None) -> list[Sample]:  # fmt: skip
-    from huma.bench.switch import PscWindowSwitch
+    from huma.hybrid.switch import PscWindowSwitch
 
     obs, info = env.reset(options={"episode_index": index})
     ep = env.world.episode
@@ -195,7 +195,7 @@ def make_data(config: MakeDataConfig, progress: bool = True) -> dict:
     """Write ``OUT/{train,test}.jsonl`` and ``OUT/images``; returns counts per split."""
     from tqdm import tqdm
 
-    from huma.config import WorldConfig
+    from huma.sim.config import WorldConfig
     from huma.policies.teacher import TeacherPolicy
     from huma.sim.env import SocialNavEnv
 

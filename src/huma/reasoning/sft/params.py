@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from huma.reasoning import qwen
-from huma.reasoning.train import LoraSettings
+from huma.reasoning.sft.train import LoraSettings
 
 # Public config.json values of Qwen/Qwen3-VL-2B-Instruct (vlm-toolchain note, section 5).
 MODEL_CONFIGS = {

@@ -1,6 +1,6 @@
 import pytest
 
-from huma.bench.switch import DistanceTrigger, EveryStepTrigger, PscWindowSwitch, SwitchConfig
+from huma.hybrid.switch import DistanceTrigger, EveryStepTrigger, PscWindowSwitch, SwitchConfig
 from huma.errors import HumaError
 
 

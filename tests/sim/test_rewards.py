@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from huma.config import RewardConfig
-from huma.rewards import social_reward
+from huma.sim.config import RewardConfig
+from huma.sim.rewards import social_reward
 
 
 def call(cfg, **kw):

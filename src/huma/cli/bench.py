@@ -10,7 +10,7 @@ Outputs under ``--out`` (default ``results``): ``runs/<set>/<run>/episodes.jsonl
 episode, written as it finishes; re-running skips finished episodes), ``episodes/maps.json.gz``
 (the real-map set, built once from ``--maps``), ``tables/*.md|csv``, ``plots/*.png`` and
 ``RESULTS.md`` (every table with the command, date and machine). Wire in with
-``huma.bench.cli_bench.register(subparsers)``.
+``huma.cli.bench.register(subparsers)``.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from tqdm import tqdm
 from huma.bench import paper
 from huma.bench.paper import BenchSettings, EpisodeSet, Run, Table
 from huma.bench.runner import evaluate, merge_results, parse_shard, read_rows, summarize
-from huma.bench.sets import BUILTIN_SETS
+from huma.sim.sets import BUILTIN_SETS
 from huma.bench.tables import csv_table, markdown_table
 from huma.errors import HumaError
 
@@ -42,7 +42,7 @@ MIN_EPISODES_PER_WORKER = 8
 
 
 def register(subparsers) -> None:
-    from huma.cli import add_world_arguments
+    from huma.cli.main import add_world_arguments
 
     p = subparsers.add_parser("bench", help="the paper's main table and ablations (resumable, parallel, shardable)")
     p.add_argument("--out", default="results", help="results folder (re-running resumes)")
@@ -105,7 +105,7 @@ def _map_paths(args) -> list[Path]:
 
 def build_map_set(paths: list[Path], num: int, seed: int, out: Path) -> Path:
     """The real-map episode file in the results folder, built once (a different recipe is an error)."""
-    from huma.bench.build import generate_from_maps
+    from huma.sim.build_sets import generate_from_maps
     from huma.sim.episodes import save_episodes
     from huma.sim.generate import GeneratorConfig
 
@@ -199,7 +199,7 @@ def run_all(runs: list[Run], s: BenchSettings, config, out: Path, workers: int, 
     instead, one whole run per process; each still writes its own episodes file, so the tables
     are those of a serial run.
     """
-    from huma.bench.sets import load_episode_set
+    from huma.sim.sets import load_episode_set
 
     episodes = {es.name: load_episode_set(es.source) for es in s.sets}
     jobs = []
@@ -300,7 +300,7 @@ def write_outputs(tables: list[Table], s: BenchSettings, cells: dict, out: Path,
 
 
 def cmd_bench(args) -> int:
-    from huma.cli import world_config_from_args
+    from huma.cli.main import world_config_from_args
 
     started = time.perf_counter()
     out = Path(args.out)

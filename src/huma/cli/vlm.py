@@ -1,20 +1,33 @@
 """``huma vlm ...``: build tiny models, make SFT data, fine-tune, evaluate, count parameters.
 
-Wire into the main CLI with ``huma.reasoning.cli.register(subparsers)``.
+Wire into the main CLI with ``huma.cli.vlm.register(subparsers)``.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
+import functools
 
 from huma.errors import HumaError
 from huma.reasoning.fuse import Modality
 from huma.reasoning.prompt import Task
 
 
+def _one_line(command):
+    """Report bad input (a ValueError, a missing file or extra) as the CLI's one-line error."""
+
+    @functools.wraps(command)
+    def run(args: argparse.Namespace) -> int:
+        try:
+            return command(args)
+        except (ValueError, ImportError, FileNotFoundError) as exc:
+            raise HumaError(str(exc)) from None
+
+    return run
+
+
 def _init_tiny(args: argparse.Namespace) -> int:
-    from huma.reasoning.tiny import build_tiny
+    from huma.reasoning.sft.tiny import build_tiny
 
     out = build_tiny(args.dir, preset=args.preset, seed=args.seed)
     print(f"wrote a random {args.preset} Qwen3-VL to {out}")
@@ -25,7 +38,7 @@ def _make_data(args: argparse.Namespace) -> int:
     import json
 
     from huma.reasoning.fuse import FuseConfig
-    from huma.reasoning.simdata import MakeDataConfig, make_data
+    from huma.hybrid.rollout_data import MakeDataConfig, make_data
 
     start, _, end = args.layouts.partition(":")
     if not (start.isdigit() and end.isdigit() and int(start) < int(end)):
@@ -51,8 +64,8 @@ def _set_threads(threads: int | None) -> None:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from huma.reasoning.data import load_dataset
-    from huma.reasoning.train import LoraSettings, TrainConfig, train
+    from huma.reasoning.sft.data import load_dataset
+    from huma.reasoning.sft.train import LoraSettings, TrainConfig, train
 
     _set_threads(args.threads)
     samples = [s for path in args.data for s in load_dataset(path, args.style)]
@@ -72,7 +85,7 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _params(args: argparse.Namespace) -> int:
-    from huma.reasoning.params import build_on_meta, count_parameters, lora_parameter_count, model_config
+    from huma.reasoning.sft.params import build_on_meta, count_parameters, lora_parameter_count, model_config
 
     print(f"{args.model_config}: base {count_parameters(build_on_meta(model_config(args.model_config), None)).total:,} params")
     print(lora_parameter_count(args.model_config).line())
@@ -100,8 +113,8 @@ def build_reasoner(args: argparse.Namespace):
 def _eval(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from huma.reasoning.data import load_dataset
-    from huma.reasoning.evaluate import evaluate, majority_row, table
+    from huma.reasoning.sft.data import load_dataset
+    from huma.reasoning.sft.evaluate import evaluate, majority_row, table
 
     _set_threads(args.threads)
     samples = load_dataset(args.data, args.style)
@@ -131,7 +144,7 @@ def register(subparsers) -> None:
     p.add_argument("dir", help="output directory")
     p.add_argument("--preset", default="tiny", choices=["tiny", "small"])
     p.add_argument("--seed", type=int, default=0)
-    p.set_defaults(func=_init_tiny)
+    p.set_defaults(func=_one_line(_init_tiny))
 
     p = commands.add_parser("make-data", help="SFT data from roll-outs at switch moments, labelled by the teacher (resumable)")
     p.add_argument("out", help="output directory (train.jsonl, test.jsonl, images/); reruns resume")
@@ -154,7 +167,7 @@ def register(subparsers) -> None:
     p.add_argument("--driver-checkpoint", help="--driver huma: the RL weights (default: the shipped policy)")
     p.add_argument("--no-people-line", action="store_true",
                    help="leave the tracked-people line out of the prompts (vlm train records which lines its data had)")
-    p.set_defaults(func=_make_data)
+    p.set_defaults(func=_one_line(_make_data))
 
     p = commands.add_parser("train", help="LoRA (paper defaults) or full fine-tuning on an SFT dataset")
     p.add_argument("--model", required=True, help="base model directory (or a locally cached repo id)")
@@ -180,7 +193,7 @@ def register(subparsers) -> None:
     p.add_argument("--save-dtype", default="float32", choices=["float32", "bfloat16", "float16"])
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, help="torch CPU threads (1 avoids over-subscription on shared cores)")
-    p.set_defaults(func=_train)
+    p.set_defaults(func=_one_line(_train))
 
     p = commands.add_parser("eval", help="action accuracy, SBERT and ROUGE-1 of a reasoner on a dataset split")
     p.add_argument("--data", required=True, help="test.jsonl (huma schema) or a SNEI/MUSON-style file")
@@ -198,24 +211,9 @@ def register(subparsers) -> None:
     p.add_argument("--no-text-metrics", action="store_true", help="skip SBERT / ROUGE (action samples only)")
     p.add_argument("--table", help="also write the Markdown table here")
     p.add_argument("--threads", type=int)
-    p.set_defaults(func=_eval)
+    p.set_defaults(func=_one_line(_eval))
 
     p = commands.add_parser("params", help="count the paper's LoRA parameters on a real config (meta device)")
     p.add_argument("--model-config", default="qwen3-vl-2b", choices=["qwen3-vl-2b"])
-    p.set_defaults(func=_params)
+    p.set_defaults(func=_one_line(_params))
 
-
-def main(argv: list[str] | None = None) -> int:
-    """Run ``vlm`` sub-commands stand-alone: ``python -m huma.reasoning.cli vlm init-tiny DIR``."""
-    parser = argparse.ArgumentParser(prog="huma")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except (HumaError, ValueError, ImportError, FileNotFoundError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

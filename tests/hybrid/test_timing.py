@@ -3,16 +3,16 @@
 import numpy as np
 import pytest
 
-from huma.bench.sets import load_episode_set
-from huma.bench.timing import LatencyModel, TimingMode, latency_steps
+from huma.sim.sets import load_episode_set
+from huma.hybrid.timing import LatencyModel, TimingMode, latency_steps
 from huma.errors import HumaError
 from huma.policies import make_policy
 from huma.sim.env import SocialNavEnv, run_episode
 
 
-def trace(room, timing, steps=6):
+def trace(room_set, timing, steps=6):
     """(world time, robot xy, human xy, controller, action) before each of the first ``steps`` steps."""
-    env = SocialNavEnv(load_episode_set(str(room[1])))
+    env = SocialNavEnv(load_episode_set(str(room_set[1])))
     policy = make_policy("huma", reasoner="teacher", fast_policy="astar", trigger="distance",
                          trigger_radius=50.0, timing=timing, latency="fixed:1.0")
     out = []
@@ -26,14 +26,14 @@ def trace(room, timing, steps=6):
     return out, row
 
 
-def test_freeze_applies_the_plan_at_the_request_step(room):
-    out, row = trace(room, "freeze")
+def test_freeze_applies_the_plan_at_the_request_step(room_set):
+    out, row = trace(room_set, "freeze")
     assert out[0][0] == 0.0 and out[0][3] == "vlm"
     assert row["vlm_wait_steps"] == 0
 
 
-def test_pause_holds_the_robot_while_the_crowd_moves_for_the_latency(room):
-    out, row = trace(room, "pause")
+def test_pause_holds_the_robot_while_the_crowd_moves_for_the_latency(room_set):
+    out, row = trace(room_set, "pause")
     assert [c for _, _, _, c, _ in out[:4]] == ["wait"] * 4  # 1.0 s / 0.25 s
     assert all(a.name == "PAUSE" for *_, a in out[:4])
     assert np.allclose(out[4][1], out[0][1])  # the robot did not move
@@ -42,8 +42,8 @@ def test_pause_holds_the_robot_while_the_crowd_moves_for_the_latency(room):
     assert row["vlm_wait_steps"] >= 4 and row["steps"] >= 5  # held steps count as steps
 
 
-def test_realistic_keeps_the_fast_policy_driving_until_the_plan_arrives(room):
-    out, _ = trace(room, "realistic")
+def test_realistic_keeps_the_fast_policy_driving_until_the_plan_arrives(room_set):
+    out, _ = trace(room_set, "realistic")
     assert [c for _, _, _, c, _ in out[:4]] == ["rl"] * 4
     assert out[4][1][0] > out[0][1][0] + 0.5  # astar drove towards the goal meanwhile
     assert out[4][0] == pytest.approx(1.0) and out[4][3] == "vlm"

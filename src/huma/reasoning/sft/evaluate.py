@@ -23,7 +23,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from huma.actions import Action
-from huma.reasoning.data import Sample
+from huma.reasoning.sft.data import Sample
 from huma.reasoning.plan import Plan, parse_plan
 from huma.reasoning.prompt import Prompt, Task
 

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from huma.actions import Action
-from huma.bench.switch import SwitchConfig
-from huma.bench.timing import LatencyModel, TimingMode
+from huma.hybrid.switch import SwitchConfig
+from huma.hybrid.timing import LatencyModel, TimingMode
 from huma.errors import HumaError
-from huma.policies.huma import HumaConfig, HumaPolicy, make_huma_policy
-from huma.policies.plan_queue import QueueConfig
-from huma.policies.vlm import make_vlm_policy
+from huma.hybrid.controller import HumaConfig, HumaPolicy, make_huma_policy
+from huma.hybrid.plan_queue import QueueConfig
+from huma.hybrid.vlm_policy import make_vlm_policy
 from huma.reasoning.plan import format_plan, parse_plan
 from huma.reasoning.reasoner import Reasoner, ReasonerError, ReasonerResult
 
@@ -116,7 +116,8 @@ def test_timing_modes_delay_the_plan_by_ceil_latency_over_dt(mode, expected):
 
 def test_the_rl_lstm_is_told_the_executed_action():
     torch = pytest.importorskip("torch")
-    from huma.policies.rl import PointNavNet, RLPolicy, get_net_config
+    from huma.rl.net import PointNavNet, get_net_config
+    from huma.rl.policy import RLPolicy
 
     torch.manual_seed(0)
     rl = RLPolicy(PointNavNet(get_net_config("small")), deterministic=True)
@@ -157,7 +158,7 @@ def test_bad_huma_settings_are_one_line_errors(kw, words):
 
 
 def test_missing_shipped_reasoner_is_a_clear_error(monkeypatch, tmp_path):
-    import huma.policies.vlm as vlm
+    import huma.hybrid.reasoners as vlm
 
     monkeypatch.setattr(vlm, "shipped_reasoner_dir", lambda policy="vlm": tmp_path / "nothing")
     with pytest.raises(HumaError, match="shipped reasoner is missing"):
@@ -183,7 +184,7 @@ def test_vlm_policy_asks_whenever_no_plan_is_queued():
 
 
 def test_rgb_input_settings_need_an_rgb_world():
-    from huma.config import WorldConfig
+    from huma.sim.config import WorldConfig
 
     p = make_huma_policy(fast_policy="astar", reasoner="openai", base_url="http://127.0.0.1:9/v1", model="m",
                          modality="rgb_depth_arrow")
@@ -228,7 +229,7 @@ def test_teacher_breaks_near_ties_by_keeping_its_last_action():
 def test_teacher_keeps_the_executed_action_the_caller_reports():
     """A DAgger student may have executed another action than the teacher's last label; the
     near-tie rule must keep the executed one (obs["last_action"]), which the student also sees."""
-    from huma.bench.sets import load_episode_set
+    from huma.sim.sets import load_episode_set
     from huma.policies.teacher import TeacherPolicy
     from huma.sim.env import SocialNavEnv
 
@@ -293,7 +294,7 @@ def test_the_stuck_trigger_can_be_switched_off():
 def test_teacher_margin_growth_only_adds_collision_charges_and_some_near_people():
     """``margin_growth`` widens the collision disk further down the horizon: it only adds
     (discounted) collision charges, and with a person close some sequence pays one."""
-    from huma.bench.sets import load_episode_set
+    from huma.sim.sets import load_episode_set
     from huma.policies.teacher import TeacherPolicy
     from huma.sim.env import SocialNavEnv
 
@@ -326,7 +327,7 @@ def test_teacher_margin_growth_only_adds_collision_charges_and_some_near_people(
 def test_seen_only_teacher_knows_the_people_its_camera_has_shown(room):
     import math
 
-    from huma.config import WorldConfig
+    from huma.sim.config import WorldConfig
     from huma.policies.teacher import TeacherPolicy
     from huma.sim.world import WorldState
 

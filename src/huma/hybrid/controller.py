@@ -2,7 +2,7 @@
 
 Every step (paper section 3):
 
-1. the switch reads d_t, the closest-human distance, and updates PSC_W (``huma.bench.switch``);
+1. the switch reads d_t, the closest-human distance, and updates PSC_W (``huma.hybrid.switch``);
 2. the fast policy acts on the observation, always, so its LSTM keeps consuming the stream and
    the hand-back is smooth (the action it would have taken is discarded while a plan runs, and
    the executed RL-space action is fed back as its previous action);
@@ -14,10 +14,10 @@ Every step (paper section 3):
    (docs/rl-experiments.md), and being stuck is a moment that matters as much as a close
    person. Such a plan is not dropped by the recovery rule (no person is involved), and the
    stuck counters start again from zero;
-4. the plan is executed from the queue (``huma.policies.plan_queue``: recovery / unsafe /
+4. the plan is executed from the queue (``huma.hybrid.plan_queue``: recovery / unsafe /
    exhausted drops, the STOP rule); otherwise the fast policy's action is executed.
 
-How the world moves while the reasoner thinks is the timing mode (``huma.bench.timing``):
+How the world moves while the reasoner thinks is the timing mode (``huma.hybrid.timing``):
 ``freeze`` applies the plan at once; ``pause`` emits PAUSE for ceil(L/dt) steps, then the plan;
 ``realistic`` keeps the fast policy's actions for ceil(L/dt) steps, then applies the plan that
 was computed from the request-time observation. All three go through the ordinary episode
@@ -36,10 +36,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from huma.actions import RL_ACTIONS, Action
-from huma.bench.switch import DistanceTrigger, PscWindowSwitch, SwitchConfig
-from huma.bench.timing import LatencyModel, TimingMode, latency_steps
+from huma.hybrid.switch import DistanceTrigger, PscWindowSwitch, SwitchConfig
+from huma.hybrid.timing import LatencyModel, TimingMode, latency_steps
 from huma.errors import HumaError
-from huma.policies.plan_queue import PlanQueue, QueueConfig
+from huma.hybrid.plan_queue import PlanQueue, QueueConfig
 from huma.policies.stuck import StuckConfig, StuckDetector
 from huma.reasoning.plan import PlanStatus
 from huma.reasoning.reasoner import ImagePromptReasoner
@@ -86,7 +86,7 @@ def _sync_previous_action(fast, action: Action) -> None:
     Only RL-space actions are fed back (PAUSE and BACKWARD have no embedding in the RL net);
     STOP ends the episode, so it never needs feeding.
     """
-    from huma.policies.rl import RLPolicy
+    from huma.rl.policy import RLPolicy
 
     if isinstance(fast, RLPolicy) and action in RL_ACTIONS:
         fast._prev.fill_(int(action))
@@ -280,7 +280,7 @@ def make_huma_policy(**kw) -> HumaPolicy:
     if unknown:
         raise HumaError(f"--policy huma: unknown setting(s) {', '.join(unknown)}; expected {', '.join(HUMA_KEYS)}")
     from huma.policies import make_policy
-    from huma.policies.vlm import make_reasoner
+    from huma.hybrid.reasoners import make_reasoner
 
     def get(key, default):
         return default if kw.get(key) is None else kw[key]

@@ -1,7 +1,6 @@
 """``huma ros run | sim | replay | record``: the ROS 2 bridge on the command line.
 
-``register(subparsers)`` adds the ``ros`` command to the ``huma`` CLI; ``python -m huma.ros``
-runs the same commands on their own.
+``register(subparsers)`` adds the ``ros`` command to the ``huma`` CLI.
 """
 
 from __future__ import annotations
@@ -10,7 +9,6 @@ import argparse
 import json
 import math
 import signal
-import sys
 import threading
 from dataclasses import replace
 from pathlib import Path
@@ -78,14 +76,14 @@ def _add_node_arguments(parser: argparse.ArgumentParser) -> None:
                         help="read the known map (OccupancyGrid, odometry frame) so planners (astar, orca) run")
     parser.add_argument("--input-qos", choices=("sensor", "reliable"), default=node.input_qos)
     parser.add_argument("--depth-size", default="x".join(map(str, node.depth_size)), help="HxW the policy expects")
-    parser.add_argument("--step-preset", default="classic", help="step sizes and period (huma.config STEP_PRESETS)")
+    parser.add_argument("--step-preset", default="classic", help="step sizes and period (huma.sim.config STEP_PRESETS)")
     parser.add_argument("--forward-mps", type=float, help="FORWARD speed (default: step / period)")
     parser.add_argument("--backward-mps", type=float, help="BACKWARD speed (default: step / period)")
     parser.add_argument("--turn-degps", type=float, help="turn rate in deg/s (default: step / period)")
 
 
 def _node_config(args: argparse.Namespace):
-    from huma.config import STEP_PRESETS
+    from huma.sim.config import STEP_PRESETS
     from huma.ros.settings import FrameNames, NodeConfig, TopicNames
     from huma.ros.twist import ActionMap
 
@@ -139,8 +137,8 @@ def run_command(args: argparse.Namespace) -> int:
 
 
 def _episodes_and_world(args: argparse.Namespace):
-    from huma.bench.sets import load_episode_set
-    from huma.config import make_world_config
+    from huma.sim.sets import load_episode_set
+    from huma.sim.config import make_world_config
 
     episodes = load_episode_set(args.episodes, humans=args.humans, limit=args.limit)
     return episodes, make_world_config(step_preset=args.step_preset, crowd_preset=args.crowd_preset)
@@ -156,7 +154,7 @@ def _add_episode_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def sim_command(args: argparse.Namespace) -> int:
-    from huma.metrics import aggregate
+    from huma.sim.metrics import aggregate
     from huma.ros.sim_robot import run_sim
 
     episodes, world_config = _episodes_and_world(args)
@@ -244,13 +242,3 @@ def _add_commands(commands) -> None:
     record.add_argument("--stamped", action="store_true", help="record cmd_vel as TwistStamped")
     record.set_defaults(func=record_command)
 
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m huma.ros", description="huma's ROS 2 bridge (= huma ros ...)")
-    _add_commands(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except HumaError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2

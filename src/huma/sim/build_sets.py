@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from huma.bench.sets import BUILTIN_SETS, builtin_path
+from huma.sim.sets import BUILTIN_SETS, builtin_path
 from huma.sim.episodes import Episode, relative_scene_id, save_episodes
 from huma.sim.generate import EpisodeGenerator, GeneratorConfig
 from huma.sim.scenes import load_scene, procgen_scene_id, scene_hash
