@@ -8,8 +8,7 @@ range; obstacles lower than the camera do not block the view), assumes every uns
 and runs the teacher's social planner on that belief map: the free-space assumption of planning
 in unknown terrain (Koenig & Likhachev, D* Lite). It still knows where the people are and where
 they walk, like the teacher. As a BC expert it did not beat the teacher: on the RL policy's own
-trajectories the two agree on 93–97 % of the steps (``benchmarks/probe_expert_agreement.py``,
-docs/rl-experiments.md).
+trajectories the two agree on 93–97 % of the steps (docs/rl-experiments.md).
 
 Re-planning the belief's geodesic field costs a clearance transform and a fast-marching pass
 (10–50 ms on a 5 cm grid), so it is redone only when a newly seen obstacle, grown by the robot

@@ -323,7 +323,7 @@ class RunLogger:
 
 def net_config_of(cfg: TrainConfig) -> NetConfig:
     """The run's network: its preset, with the LSTM width of ``hidden_size`` when that is set
-    (named like ``small-h256``, as ``experiments/aggregated_dagger.py`` names its widened nets)."""
+    (named like ``small-h256``)."""
     preset = get_net_config(cfg.net)
     if cfg.hidden_size is None:
         return preset
