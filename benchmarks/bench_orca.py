@@ -13,7 +13,7 @@ timed on the same recorded states, so all columns solve identical problems:
   integration) on the same start, for a native-loop reference.
 
 Run:  python3 benchmarks/bench_orca.py [--repeats 5]   (single-threaded numbers: set
-NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 to match the notes).
+NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 to match docs/orca.md).
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@
     python3 benchmarks/bench_rl.py --only latency
     python3 benchmarks/bench_rl.py --device cuda --only train --configs falcon
 
-Targets (issue 3): ``small`` training >= 1,000 env-steps/s end to end (simulation, inference and
+Targets (docs/rl.md): ``small`` training >= 1,000 env-steps/s end to end (simulation, inference and
 learning) on the 2-core machine; ``small`` batch-1 CPU inference <= 2 ms per step. ``falcon``
 throughput is reported for scale (Falcon's 15 M steps in ~2 days on 4 GPUs is ~90 steps/s).
 

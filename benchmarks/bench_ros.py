@@ -1,4 +1,4 @@
-"""ROS 2 bridge benchmarks (issue 6 targets), all on loopback DDS.
+"""ROS 2 bridge benchmarks (targets in docs/ros.md, "Measured"), all on loopback DDS.
 
     python3 benchmarks/bench_ros.py encode              # 640x480 depth encode/decode, target <= 5 ms
     python3 benchmarks/bench_ros.py latency [--net small|falcon] [--frames 200]

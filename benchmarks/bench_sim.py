@@ -3,7 +3,7 @@
 Run: ``OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python benchmarks/bench_sim.py``.
 Single-core rates are per second of this process's CPU time (``time.process_time``), so they
 stay meaningful on a shared, loaded machine; the batched rate is wall-clock over both cores.
-Targets (issue 2): env step >= 3,000 steps/s/core (128x128 depth, 6 falcon humans, metrics on),
+Targets (docs/simulator.md): env step >= 3,000 steps/s/core (128x128 depth, 6 falcon humans, metrics on),
 >= 6,000 steps/s batched over 2 cores, depth render >= 10,000 frames/s/core, reset <= 50 ms.
 """
 

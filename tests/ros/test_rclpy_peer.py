@@ -3,9 +3,9 @@
 Skipped unless ``HUMA_RCLPY_PYTHON`` names a Python that imports rclpy, e.g. an isolated venv with
 ``pip install "ros-jazzy-rclpy[fastrtps]" ros-jazzy-geometry-msgs ros-jazzy-sensor-msgs
 ros-jazzy-std-msgs ros-jazzy-nav-msgs`` (never huma's own environment: those wheels install a
-``.pth`` that re-executes every Python process, ``shared/notes/ros2-dds.md`` §7). The rclpy robot
+``.pth`` that re-executes every Python process; docs/ros.md). The rclpy robot
 publishes depth, odometry, people (base frame), a goal and a latched map; huma's node, started as
-``python -m huma.ros run --use-map``, must drive it and be seen as a ROS 2 ``Twist`` publisher.
+``python -m huma.cli ros run --use-map``, must drive it and be seen as a ROS 2 ``Twist`` publisher.
 """
 
 import json

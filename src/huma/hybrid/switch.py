@@ -7,7 +7,7 @@ compliance signals
     PSC_W(t) = (1 / |w_t|) · Σ_{s ∈ w_t} c_s,     w_t = the last min(t, W) steps
 
 and lets the RL policy act while PSC_W ≥ θ; the reasoner is asked for a plan when PSC_W < θ.
-This differs from Falcon's PSC metric (note §8): Euclidean (not geodesic) distance, strict
+This differs from Falcon's PSC metric (``huma.sim.metrics``): Euclidean (not geodesic) distance, strict
 ``>``, and a window instead of the whole episode.
 
 Choices the paper leaves open (documented in docs/hybrid.md):

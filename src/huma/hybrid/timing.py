@@ -1,6 +1,6 @@
 """How the world evolves while the reasoner thinks (``--timing``) and how long it thinks (``--latency``).
 
-Timing modes (HUMA's "time mode during VLM inference" ablation, note §11):
+Timing modes (HUMA's "time mode during VLM inference" ablation; docs/hybrid.md):
 
 * ``freeze`` — the simulator is paused during inference; the plan is applied at the step it
   was asked for. The paper's best and least realistic setting (its Table 1 row).

@@ -1,4 +1,4 @@
-"""Falcon's privileged A* baseline: follow the shortest path, blind to people (note §10).
+"""Falcon's privileged A* baseline: follow the shortest path, blind to people (``astar_policy.py``).
 
 Stop when the goal is within 0.2 m; go forward when the heading error to the next path point is
 below 15°, otherwise turn towards it; after three alternating turns force a forward step (this

@@ -1,4 +1,4 @@
-"""Falcon's ORCA baseline: the A* follower plus a velocity-obstacle step near people (note §10).
+"""Falcon's ORCA baseline: the A* follower plus a velocity-obstacle step near people (``orca_policy.py``).
 
 Whenever a human is closer than 2 m, the robot solves one ORCA step (``orca_solver``) with
 privileged human positions and velocities: combined radius 0.6 m, the robot's speed limit of one

@@ -1,6 +1,6 @@
 """Falcon's depth point-goal policy (``PointNavResNetPolicy``) and its auxiliary heads.
 
-The network follows ``notes/falcon-benchmark.md`` §1:
+The network, as Falcon configures it (docs/rl.md, "Network"):
 
 - depth (N, H, W, 1) in [0, 1] -> optional ``avg_pool2d`` -> GroupNorm ResNet (stride 32)
   -> Conv3x3 + GroupNorm(1) + ReLU compression to ``compressed_size`` values
@@ -10,7 +10,7 @@ The network follows ``notes/falcon-benchmark.md`` §1:
   the episode has just begun (mask = 0), otherwise the action index + 1;
 - a 2-layer LSTM over the concatenation; an actor (``num_actions`` logits) and a critic.
 
-The auxiliary heads (Falcon's "Spatial-Temporal Precognition Module", §5) read the LSTM output
+The auxiliary heads (Falcon's "Spatial-Temporal Precognition Module") read the LSTM output
 and exist only in training: :class:`AuxHeads` is a separate module, so an inference checkpoint
 simply omits it. ``huma.rl.policy.RLPolicy`` wraps a trained :class:`PointNavNet` behind the ``Policy``
 protocol.
@@ -454,7 +454,7 @@ def aux_targets(human_future: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]
 
     Current positions are corner 0 (N, 6, 2) and the trajectory is corners 1..4 (N, 6, 4, 2).
     The sensor is already in the robot frame, so nothing is subtracted: Falcon subtracts the
-    robot's world position a second time (``notes/falcon-benchmark.md`` §12 quirk 2); we do not.
+    robot's world position a second time (a quirk of its auxiliary-loss code, docs/rl.md); we do not.
     """
     return human_future[:, :, 0, :], human_future[:, :, 1:, :]
 

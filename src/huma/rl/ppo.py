@@ -1,6 +1,6 @@
 """PPO with a recurrent policy and Falcon's auxiliary losses; every equation is in :func:`ppo_loss`.
 
-Defaults are Falcon's (``notes/falcon-benchmark.md`` §6): 128-step rollouts, 2 epochs, 2
+Defaults are Falcon's training config (docs/rl.md, "PPO"): 128-step rollouts, 2 epochs, 2
 minibatches, clip 0.2, Adam lr 2.5e-4 / eps 1e-5, entropy 0.01, value 0.5, max grad norm 0.2,
 γ 0.99, τ 0.95, no advantage normalisation, no lr or clip decay.
 

@@ -1,10 +1,10 @@
 """DDS transport with ROS 2 conventions: domain from ``ROS_DOMAIN_ID``, ROS QoS, loopback by default.
 
-``shared/notes/ros2-dds.md``:
-- §3: QoS as rclcpp uses it. Commands and status are RELIABLE, VOLATILE, KEEP_LAST(10); sensors
+ROS 2 conventions (docs/ros.md, "Topics, types and QoS" and "Network hygiene"):
+- QoS as rclcpp uses it. Commands and status are RELIABLE, VOLATILE, KEEP_LAST(10); sensors
   are read BEST_EFFORT, KEEP_LAST(5), because a reliable reader does not match the best-effort
   writer of most camera drivers.
-- §4: a participant with Cyclone's default configuration multicasts discovery on an external
+- A participant with Cyclone's default configuration multicasts discovery on an external
   interface. huma's default is the shipped ``loopback.xml`` (``lo``, unicast peer 127.0.0.1).
   A real interface is opt-in (``DdsSettings.interface``).
 

@@ -1,13 +1,13 @@
 """ROS 2 Humble message types declared as DDS IDL structs, so huma speaks ROS 2 without ROS.
 
 A DDS participant that uses ROS 2's topic names, type names and QoS *is* a ROS 2 peer
-(``shared/notes/ros2-dds.md`` §2-3). ROS 2 maps ``pkg/msg/Name`` to the DDS type
+(docs/ros.md, "Topics, types and QoS"). ROS 2 maps ``pkg/msg/Name`` to the DDS type
 ``pkg::msg::dds_::Name_`` (nested types too) and encodes plain CDR (XCDR1, little-endian,
 ``@final``). Every struct below mirrors the field order and types of the Humble ``.msg`` file,
 so the bytes equal those of rosbags' Humble serializer (checked in ``tests/ros``).
 
 ``sensor_msgs/Image`` and ``nav_msgs/OccupancyGrid`` have their own CDR codecs: cyclonedds' generic path turns ``uint8[]`` into a
-Python list (≈ 55 ms for 640×480 float32, note §2), while packing the header with ``struct``
+Python list (≈ 55 ms for 640×480 float32), while packing the header with ``struct``
 and the pixels with numpy takes well under a millisecond. The class keeps the IDL declaration,
 so the topic still registers the right type.
 """

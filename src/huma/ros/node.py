@@ -6,7 +6,7 @@ Inputs (topics are settings, ``TopicNames``): depth ``sensor_msgs/Image``, odome
 ``nav_msgs/OccupancyGrid`` for the planners. Outputs: ``cmd_vel`` (``Twist``, or
 ``TwistStamped`` with ``stamped=True``) and a JSON ``std_msgs/String`` status.
 
-Behaviour (issue 6, ``shared/notes/ros2-dds.md`` §8):
+Behaviour (docs/ros.md, "Safety"):
 - A decision is taken on a depth image newer than the last one used, once the previous action's
   hold has ended. The action's velocity is held for its duration (``ActionMap``) and re-sent at
   ``rate_hz`` (≥ 10 Hz) so the base's own command timeout never fires.

@@ -1,7 +1,7 @@
 """The simulator's observation, rebuilt from ROS messages (architecture.md, "Observation").
 
 - ``depth``: float32 (H, W, 1) in [0, 1] over 0-``max_depth`` m, Habitat's normalisation
-  (``shared/notes/ros2-dds.md`` §8). ``32FC1`` is metres, ``16UC1`` millimetres. NaN, ±inf and 0
+  (docs/ros.md). ``32FC1`` is metres, ``16UC1`` millimetres. NaN, ±inf and 0
   mean "no reading" and become ``invalid_depth_m`` (default 0, Habitat's value for no return
   inside the near plane); the count is reported. A different size is resized (area averaging).
 - ``pointgoal``: [distance m, angle rad], the goal in the robot frame, angle positive to the left

@@ -2,7 +2,7 @@
 
 REP 103: SI units, body frame x forward, y left, z up, so ``linear.x > 0`` drives forward and
 ``angular.z > 0`` turns LEFT (counter-clockwise seen from above), in rad/s. A discrete action is
-a velocity held for ``step / speed`` seconds (``shared/notes/ros2-dds.md`` §8). The defaults come
+a velocity held for ``step / speed`` seconds (docs/ros.md, "Actions → velocities"). The defaults come
 from the simulator's ``StepConfig`` (0.25 m, 10°, period 0.25 s), so one held command moves the
 robot exactly one simulator step; a real robot usually sets slower speeds and holds longer.
 """

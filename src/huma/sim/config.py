@@ -67,7 +67,7 @@ CROWD_PRESETS = {
 
 @dataclass(frozen=True)
 class RewardConfig:
-    """Falcon's social reward; the defaults are the values of Falcon's task yaml (note §4)."""
+    """Falcon's social reward; the defaults are the values of Falcon's ``falcon_task_detail.yaml``."""
 
     variant: str = "falcon_code"  # or "paper"
     slack: float = 0.002
@@ -82,7 +82,7 @@ class RewardConfig:
     social_gate_goal_distance: float = 2.0
     # huma's addition, 0 (off) in Falcon's reward: a charge for calling STOP away from the goal.
     # With large proximity charges PPO learns to end episodes early by STOP to dodge them
-    # (docs/rl-experiments.md, twelfth session); at the collision charge it prices that exit alike.
+    # (docs/rl-experiments.md, PS4); at the collision charge it prices that exit alike.
     wrong_stop: float = 0.0
 
 

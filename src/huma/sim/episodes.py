@@ -3,7 +3,7 @@
 One file format for Social-HM3D-style files and ours: ``{"episodes": [...]}`` where each episode
 has ``episode_id``, ``scene_id``, ``start_position`` [x, y, z], ``start_rotation`` (quaternion,
 x-y-z-w), ``goals`` [{position, radius}], and ``info`` with ``geodesic_distance``, ``human_num``,
-``human_{i}_waypoint_{k}_position`` and ``human_{i}_waypoint_0_rotation`` (Falcon §9).
+``human_{i}_waypoint_{k}_position`` and ``human_{i}_waypoint_0_rotation`` (Falcon's Social-HM3D keys).
 
 Frames: Habitat is y-up with the agent looking along -z at zero rotation; huma is z-up with
 yaw counter-clockwise from +x. A huma point (x, y) is Habitat's (x, 0, -y), and a Habitat yaw φ

@@ -1,4 +1,4 @@
-"""Episode generation following Falcon's rules (note §9), with the choices written down.
+"""Episode generation following Falcon's rules, with the choices written down.
 
 * **Start and goal**: uniform on the navigable area; the geodesic start-goal distance lies in
   ``distance_range`` (default 4–15 m, shrunk on small maps to 20–80 % of the largest distance

@@ -1,7 +1,7 @@
 """Import Social-HM3D / Social-MP3D episodes (Habitat PointNav-v1 splits) to run on huma.
 
 A split is ``{split}.json.gz`` (often ``{"episodes": []}``) plus ``content/{scene}.json.gz`` with
-the episodes (Falcon note §9). Each episode's ``scene_id`` (``hm3d/val/00800-X/X.basis.glb``,
+the episodes (Habitat's layout). Each episode's ``scene_id`` (``hm3d/val/00800-X/X.basis.glb``,
 ``mp3d/X/X.glb``, possibly prefixed ``data/scene_datasets/``) is resolved under the scene
 dataset folder: the id as given, then with leading folders dropped one by one, each time
 preferring a plain ``.glb`` over ``.basis.glb`` (trimesh reads the geometry of both; huma never
@@ -17,7 +17,7 @@ Start yaw: ``start_rotation`` is a rotation about +y. Habitat writes quaternions
 a ``[w, x, y, z]`` file has the zeros in places 1 and 3. ``quaternion_order="auto"`` reads the
 order off those zeros for the whole file (and fails on a mix), then decodes
 ``huma yaw = φ + π/2`` with ``habitat_quaternion_to_yaw``; the order found is reported.
-(Falcon's code reads ``q[0]`` as w: on an ``xyzw`` file it gets π for every start, quirk 4.)
+(Falcon's code reads ``q[0]`` as w: on an ``xyzw`` file it gets π for every start; docs/realism.md.)
 
 Checks: every start, goal and human waypoint is tested against the sliced navigable area.
 A start or goal off it by at most ``snap_m`` moves to the nearest navigable cell centre; farther

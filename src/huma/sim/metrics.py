@@ -1,6 +1,6 @@
 """Falcon's episode metrics: SR, SPL, PSC and H-Coll, plus huma's extras.
 
-Exactly as Falcon computes them (``falcon/additional_metric.py``, note §8):
+Exactly as Falcon computes them (``falcon/additional_metric.py``):
 
 * **SR** — success = STOP called while the geodesic distance to the goal is < 0.2 m.
 * **SPL** — ``success · l / max(l, p)``: l the geodesic start-goal distance at reset, p the sum of

@@ -6,7 +6,7 @@ Paper: ``R = R_pointnav − R_scp`` with
 ``r_traj = Σ_{k=t+1..t+H} Σ_i β_traj / (k − t + 1)`` when the robot is within 0.05 m of human i's
 predicted position at step k.
 
-Falcon's code (``MultiAgentNavReward``, note §4) differs: proximity is ``exp(−d/2)``; the
+Falcon's code (``MultiAgentNavReward``) differs: proximity is ``exp(−d/2)``; the
 trajectory term scans each human's path corners from the current one (t = 0, weight 1) and adds
 only the first hit per human; both social terms apply only while the goal is farther than 2 m;
 the scene-collision penalty applies per step. Coefficients are the task yaml's values.

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from huma.reasoning import qwen
 from huma.reasoning.sft.train import LoraSettings
 
-# Public config.json values of Qwen/Qwen3-VL-2B-Instruct (vlm-toolchain note, section 5).
+# Public config.json values of Qwen/Qwen3-VL-2B-Instruct.
 MODEL_CONFIGS = {
     "qwen3-vl-2b": {
         "text_config": dict(

@@ -12,7 +12,7 @@ model, tied embeddings), tiny widths. Tests and CPU demos use it; the shipped re
   part renders as ``<|vision_start|><|image_pad|><|vision_end|>``, which the processor expands).
 - Initialisation: ``initializer_range`` 0.3 and embeddings drawn with std 0.5. With the usual
   0.02 the tied embeddings bound the logits to about +-1.3 and a LoRA on a frozen tiny model
-  cannot fit (vlm-toolchain note, section 4); the real model does not need this.
+  cannot fit (docs/vlm.md, "Tiny models"); the real model does not need this.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """What every crowd model shares: waypoint paths, speeds and the future-path export.
 
 Falcon's humans walk from their start through waypoint 1 and waypoint 2 along navmesh shortest
-paths, then stand (note §3). Each model here plans those paths once at reset (path corners on the
+paths, then stand (docs/simulator.md). Each model here plans those paths once at reset (path corners on the
 human-navigable grid) and then decides per step how to move along them.
 """
 

@@ -1,6 +1,6 @@
 """Falcon's humans: robot-blind waypoint walkers with Gaussian repulsion from each other.
 
-Falcon's ``update_rel_targ_obstacle`` (note §3) blends the direction to the next path point
+Falcon's ``update_rel_targ_obstacle`` blends the direction to the next path point
 (weight 1) with repulsion from every other human that is closer than 2 m and in front
 (cosine > 0.5), each weighted ``amp · exp(-d² / 8)`` with ``amp = 8 · max(|Δpos| / 0.25, 0.1)``.
 We read ``|Δpos|`` as the human's own displacement per step, so faster walkers swerve harder. A
