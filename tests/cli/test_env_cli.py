@@ -24,7 +24,6 @@ def map_episodes(tmp_path):
 
 
 def test_check_env(map_episodes):
-    import huma.sim.env  # noqa: F401  (registers huma/SocialNav-v0)
     from huma.sim.sets import load_episode_set
 
     env = gym.make("huma/SocialNav-v0", episodes=load_episode_set(str(map_episodes)),

@@ -3,6 +3,7 @@
 Observation: ``depth`` (H, W, 1) in [0, 1] over 0–10 m, ``pointgoal`` [distance, angle (+left)],
 ``closest_human``, optionally ``rgb``. The privileged state goes in ``info`` (see
 docs/architecture.md); ``info["world"]`` is a ``WorldState`` for privileged planners.
+The environment is registered by ``import huma``.
 """
 
 from __future__ import annotations
@@ -131,5 +132,3 @@ def run_episode(env: SocialNavEnv, policy, index: int, on_step=None) -> dict:
         row.update(extra())
     return row
 
-
-gym.register(id="huma/SocialNav-v0", entry_point="huma.sim.env:SocialNavEnv")
