@@ -59,6 +59,7 @@ def main() -> None:
         explorer.reset({})
         told, done = obs, False
         while not done:
+            info = env.policy_info(info)
             t, e = teacher.act(told, info), explorer.act(told, info)
             a = policy.act(obs, info)
             counts.update(steps=1, policy_teacher=a == t, policy_explorer=a == e, teacher_explorer=t == e)

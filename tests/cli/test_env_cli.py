@@ -27,7 +27,7 @@ def test_check_env(map_episodes):
     from huma.sim.sets import load_episode_set
 
     env = gym.make("huma/SocialNav-v0", episodes=load_episode_set(str(map_episodes)),
-                   config=WorldConfig(camera=DepthCamera(32, 32)), privileged_state=False).unwrapped
+                   config=WorldConfig(camera=DepthCamera(32, 32))).unwrapped
     check_env(env, skip_render_check=True)
     obs, info = env.reset(seed=0)
     assert obs["depth"].shape == (32, 32, 1) and 0 <= obs["depth"].min() <= obs["depth"].max() <= 1

@@ -238,7 +238,8 @@ def test_teacher_keeps_the_executed_action_the_caller_reports():
     teacher = TeacherPolicy()
     teacher.reset({"episode": env.world.episode, "config": env.config})
     for _ in range(3):
-        obs, *_, info = env.step(teacher.act(obs, info))
+        obs, *_, info = env.step(teacher.act(obs, env.policy_info(info)))
+    info = env.policy_info(info)
     expected = {a: teacher.plan(info["world"], 1, previous=a)[0] for a in (F, L)}
     assert expected[F] != expected[L]  # a near-tie that the previous action decides
     for executed in (F, L):
@@ -304,6 +305,7 @@ def test_teacher_margin_growth_only_adds_collision_charges_and_some_near_people(
         teacher = TeacherPolicy()
         teacher.reset({"episode": env.world.episode, "config": env.config})
         for _ in range(200):
+            info = env.policy_info(info)
             state = info["world"]
             near = np.linalg.norm(state.human_positions - state.robot_position, axis=-1)
             if len(near) and near.min() < 1.5:

@@ -54,6 +54,7 @@ def test_path_point_comes_from_the_observation_or_the_world():
 
     env = SocialNavEnv(generate_procedural(range(1), 1, 0, GeneratorConfig(), progress=False), seed=0)
     obs, info = env.reset(options={"episode_index": 0})
+    info = env.policy_info(info)
     tel = telemetry_from_obs(obs, info)
     state = info["world"]
     point = next_path_point(state)

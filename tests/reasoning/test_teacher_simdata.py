@@ -46,6 +46,7 @@ def test_teacher_reasoner_in_the_simulator():
 
     env = SocialNavEnv(generate_procedural(range(1), 1, 0, GeneratorConfig(), progress=False), seed=0)
     obs, info = env.reset(options={"episode_index": 0})
+    info = env.policy_info(info)
     res = TeacherReasoner(ReasonerConfig(mode=Mode.REASONING, n_actions=8)).reason(obs, info)
     assert res.plan.status is PlanStatus.COMPLETE and len(res.plan.actions) == 8 and res.backend == "teacher"
     assert res.raw_text.startswith("Perception:") and res.explanation

@@ -1,11 +1,18 @@
-"""``huma/SocialNav-v0`` follows gymnasium's conventions: registered by ``import huma``."""
+"""``huma/SocialNav-v0`` follows gymnasium's conventions: registered by ``import huma``
+and plain-data ``info`` (``check_env`` with default arguments)."""
 
 import os
 import subprocess
 import sys
 from pathlib import Path
 
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
 import huma
+from huma.sim.world import WorldState
 
 SRC = str(Path(huma.__file__).resolve().parents[1])
 
@@ -38,3 +45,21 @@ def test_gym_make_imports_huma_by_module_prefix():
     result = run_python("import gymnasium as gym\nprint(type(gym.make('huma:huma/SocialNav-v0').unwrapped).__name__)")
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "SocialNavEnv"
+
+
+def test_check_env_passes_with_default_arguments():
+    env = gym.make("huma/SocialNav-v0")
+    check_env(env.unwrapped)
+    with pytest.warns(UserWarning, match="different from the unwrapped version"):
+        check_env(env)  # gymnasium only warns that the checker sees gym.make's wrappers
+
+
+def test_policy_info_adds_the_world_state_that_info_leaves_out():
+    env = gym.make("huma/SocialNav-v0").unwrapped
+    obs, info = env.reset(seed=0)
+    assert "world" not in info
+    seen = env.policy_info(info)
+    assert isinstance(seen["world"], WorldState) and "world" not in info
+    assert np.array_equal(seen["world"].robot_position, info["robot_position"])
+    _, _, _, _, info = env.step(1)
+    assert "world" not in info and env.policy_info(info)["world"].steps == 1

@@ -174,6 +174,7 @@ def roll_out(config: MakeDataConfig, env, index: int, root: Path, teacher, rng: 
     samples: list[Sample] = []
     previous = None  # the last executed action: the prompt reports it, the teacher keeps it on ties
     for step in range(config.max_steps):
+        info = env.policy_info(info)
         fires = switch.update(float(np.asarray(obs["closest_human"]).reshape(-1)[0]))
         record = fires or rng.random() < config.ordinary_share
         env_obs, obs = obs, {**obs, "last_action": -1 if previous is None else int(previous)}

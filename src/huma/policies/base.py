@@ -16,8 +16,9 @@ class Policy(Protocol):
     """``reset`` at the start of an episode, then ``act`` once per step.
 
     ``obs`` is the gymnasium observation dict; ``info`` carries the privileged state, and
-    ``info["world"]`` a ``WorldState`` snapshot for privileged planners. Stateful policies (an
-    LSTM, a plan queue) keep their state inside.
+    ``info["world"]`` a ``WorldState`` snapshot for privileged planners (the driving loop adds
+    it: ``SocialNavEnv.policy_info``). Stateful policies (an LSTM, a plan queue) keep their
+    state inside.
     """
 
     name: str

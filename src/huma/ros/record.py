@@ -36,7 +36,7 @@ def record_episode(env: Any, policy: Any, index: int, out_path: str | Path, stam
         while not done:
             for key, msg in sensor_messages(env.world, stamp, frames).items():
                 bag.write(getattr(topics, key), msg, stamp)
-            action = policy.act(obs, info)
+            action = policy.act(obs, env.policy_info(info))
             vx, wz = actions.velocity(action)
             twist = Twist(linear=Vector3(x=vx), angular=Vector3(z=wz))
             command = TwistStamped(header=header(stamp, frames.base), twist=twist) if stamped else twist

@@ -1,8 +1,14 @@
 """The gymnasium environment ``huma/SocialNav-v0`` and the episode-running loop shared by tools.
 
 Observation: ``depth`` (H, W, 1) in [0, 1] over 0–10 m, ``pointgoal`` [distance, angle (+left)],
-``closest_human``, optionally ``rgb``. The privileged state goes in ``info`` (see
-docs/architecture.md); ``info["world"]`` is a ``WorldState`` for privileged planners.
+``closest_human``, optionally ``rgb``. The privileged state goes in ``info`` as plain data
+(arrays and numbers, see docs/architecture.md), so ``info`` compares equal across identical
+runs (gymnasium's ``check_env``) and crosses process pipes cheaply (``gym.make_vec``).
+
+Privileged planners (A*, ORCA, the teacher, the explorer, the teacher reasoner) read
+``info["world"]``, a live ``WorldState`` snapshot holding the scene. The env never puts it in
+its own ``info``: the loop that drives a policy asks for it, ``policy.act(obs,
+env.policy_info(info))``, as ``run_episode`` here and ``BatchedEnv(privileged_state=True)`` do.
 The environment is registered by ``import huma``.
 """
 
@@ -42,7 +48,10 @@ def observation_space(config: WorldConfig) -> spaces.Dict:
 
 
 class SocialNavEnv(gym.Env):
-    """PointNav among people over a list of episodes (cycled in order, or chosen by ``options``)."""
+    """PointNav among people over a list of episodes (cycled in order, or chosen by ``options``).
+
+    ``reset``/``step`` return plain-data ``info``; ``policy_info(info)`` adds the ``WorldState``.
+    """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
@@ -52,7 +61,6 @@ class SocialNavEnv(gym.Env):
         config: WorldConfig | None = None,
         seed: int = 0,
         render_mode: str | None = None,
-        privileged_state: bool = True,
     ):
         if episodes is None:
             from huma.sim.sets import load_episode_set
@@ -64,18 +72,11 @@ class SocialNavEnv(gym.Env):
         self.config = config or WorldConfig()
         self.base_seed = seed
         self.render_mode = render_mode
-        self.privileged_state = privileged_state
         self.observation_space = observation_space(self.config)
         self.action_space = spaces.Discrete(len(Action))
         self._next = 0
         self._checked: set[int] = set()
         self.world: World | None = None
-
-    def _info(self) -> dict:
-        info = self.world.privileged()
-        if self.privileged_state:
-            info["world"] = self.world.state()
-        return info
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -90,18 +91,22 @@ class SocialNavEnv(gym.Env):
             check_episode(scene, ep)
             self._checked.add(id(ep))
         self.world = World(scene, ep, self.config, seed=episode_seed(self.base_seed, ep))
-        return self.world.observe(), self._info()
+        return self.world.observe(), self.world.privileged()
 
     def step(self, action):
         result = self.world.step(int(action))
         w = self.world
         truncated = w.metrics.steps >= self.config.max_steps and not (w.metrics.success or w.metrics.human_collision)
         terminated = result.done and not truncated
-        info = self._info()
+        info = w.privileged()
         info["reward_terms"] = result.reward_terms
         if result.done:
             info["episode"] = self.episode_summary()
         return w.observe(), float(result.reward), bool(terminated), bool(truncated), info
+
+    def policy_info(self, info: dict) -> dict:
+        """``info`` plus ``"world"``, the current ``WorldState``: what a policy's ``act`` reads."""
+        return {**info, "world": self.world.state()}
 
     def episode_summary(self) -> dict:
         return {"episode_id": self.world.episode.episode_id, "scene_id": self.world.episode.scene_id, **self.world.metrics.summary()}
@@ -121,6 +126,7 @@ def run_episode(env: SocialNavEnv, policy, index: int, on_step=None) -> dict:
     policy.reset({"episode": env.world.episode, "config": env.config})
     done = False
     while not done:
+        info = env.policy_info(info)
         action = policy.act(obs, info)
         if on_step is not None:
             on_step(env, obs, info, action)

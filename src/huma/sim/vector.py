@@ -29,6 +29,9 @@ def stack(observations: list[dict], out: dict | None = None, rows=None) -> dict:
 class BatchedEnv:
     """N ``SocialNavEnv`` copies; env i starts at episode i and strides by N over the list.
 
+    ``privileged_state``: each returned info also holds ``"world"`` (``SocialNavEnv.policy_info``),
+    for experts that act on it.
+
     ``first_episodes`` and ``stride`` make the batch one slice of a larger one (its envs start
     at those episodes and stride by the larger batch's size), as ``ProcessBatchedEnv`` needs.
     """
@@ -39,7 +42,8 @@ class BatchedEnv:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         self.num_envs = num_envs
         self.episodes = episodes
-        self.envs = [SocialNavEnv(episodes, config, seed=seed, privileged_state=privileged_state) for _ in range(num_envs)]
+        self.envs = [SocialNavEnv(episodes, config, seed=seed) for _ in range(num_envs)]
+        self.privileged_state = privileged_state
         self.cursor = list(range(num_envs)) if first_episodes is None else list(first_episodes)
         self.stride = num_envs if stride is None else stride
         self.single_observation_space = self.envs[0].observation_space
@@ -50,9 +54,12 @@ class BatchedEnv:
         self.cursor[i] += self.stride
         return obs, info
 
+    def _returned_info(self, i: int, info: dict) -> dict:
+        return self.envs[i].policy_info(info) if self.privileged_state else info
+
     def reset(self, out: dict | None = None, rows=None):
         pairs = [self._reset_one(i) for i in range(self.num_envs)]
-        return stack([p[0] for p in pairs], out, rows), [p[1] for p in pairs]
+        return stack([p[0] for p in pairs], out, rows), [self._returned_info(i, p[1]) for i, p in enumerate(pairs)]
 
     def step(self, actions, out: dict | None = None, rows=None):
         """Step every env; ``out``/``rows``: write observations into those arrays (shared memory)."""
@@ -67,7 +74,7 @@ class BatchedEnv:
                 info["episode"] = finished["episode"]
                 info["terminal_truncated"] = bool(trunc)
             obs_list.append(obs)
-            infos.append(info)
+            infos.append(self._returned_info(i, info))
         return stack(obs_list, out, rows), rewards, dones, infos
 
 
