@@ -1,5 +1,5 @@
-"""``huma/SocialNav-v0`` follows gymnasium's conventions: registered by ``import huma``
-and plain-data ``info`` (``check_env`` with default arguments)."""
+"""``huma/SocialNav-v0`` follows gymnasium's conventions: registered by ``import huma``,
+plain-data ``info`` (``check_env`` with default arguments), and ``gym.make_vec``."""
 
 import os
 import subprocess
@@ -63,3 +63,26 @@ def test_policy_info_adds_the_world_state_that_info_leaves_out():
     assert np.array_equal(seen["world"].robot_position, info["robot_position"])
     _, _, _, _, info = env.step(1)
     assert "world" not in info and env.policy_info(info)["world"].steps == 1
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_make_vec(mode):
+    envs = gym.make_vec("huma/SocialNav-v0", num_envs=2, vectorization_mode=mode)
+    try:
+        if mode == "async":  # bounded waits: a stuck worker fails the test instead of hanging it
+            envs.reset_async(seed=0)
+            obs, infos = envs.reset_wait(timeout=60)
+        else:
+            obs, infos = envs.reset(seed=0)
+        assert obs["depth"].shape == (2, 128, 128, 1) and obs["pointgoal"].shape == (2, 2)
+        for _ in range(3):
+            actions = np.array([1, 2])
+            if mode == "async":
+                envs.step_async(actions)
+                obs, rewards, terminated, truncated, infos = envs.step_wait(timeout=60)
+            else:
+                obs, rewards, terminated, truncated, infos = envs.step(actions)
+        assert rewards.shape == (2,) and terminated.shape == truncated.shape == (2,)
+        assert "world" not in infos and infos["human_future"].shape[0] == 2
+    finally:
+        envs.close(**({"terminate": True} if mode == "async" else {}))
