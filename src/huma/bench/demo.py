@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from huma.bench.runner import RESULTS_FILE, PolicySpec, evaluate, summarize
+from huma.bench.runner import PolicySpec, evaluate, summarize
 from huma.sim.sets import load_episode_set
 from huma.bench.tables import markdown_table
 from huma.sim.config import WorldConfig
@@ -29,8 +29,7 @@ def run_demo(args) -> int:
     policies = [spec.build() for spec in DEMO_METHODS]  # fail before any episode if one is missing
     table = []
     for spec in DEMO_METHODS:
-        (out / spec.display / RESULTS_FILE).unlink(missing_ok=True)
-        rows = evaluate(spec, episodes, config, out / spec.display, workers=args.workers)
+        rows = evaluate(spec, episodes, config, out / spec.display, workers=args.workers, force_new=True)
         table.append({"method": spec.display, **summarize(rows)})
     print(markdown_table(table, COLUMNS))
     if not args.no_video:

@@ -23,12 +23,9 @@ Which reasoner each part uses:
 
 from __future__ import annotations
 
-import functools
-import hashlib
-import json
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import dataclass, field
 
+from huma.bench.run_record import policy_recipe, recipe_hash
 from huma.bench.runner import PolicySpec
 from huma.hybrid.switch import SwitchConfig
 from huma.hybrid.timing import PAPER_LATENCY_S
@@ -57,63 +54,12 @@ class Run:
     def key(self) -> str:
         """``<set>/<policy>-<hash of the recipe>``: equal recipes share one folder whatever their labels.
 
-        The recipe includes digests of the weights the run loads (``weights_digests``), so a
-        retrained checkpoint or reasoner never reuses the old weights' episodes, and for the
-        hybrid and the RL policy their default settings, so a changed default rule never does either.
+        The recipe is ``run_record.policy_recipe`` (with the digests of the weights the run loads,
+        so a retrained checkpoint or reasoner never reuses the old weights' episodes) plus the
+        subsample and the world overrides.
         """
-        recipe = {"policy": self.spec.name, "kwargs": self.spec.kwargs, "limit": self.limit, "world": list(self.world)}
-        weights = weights_digests(self.spec)
-        if weights:
-            recipe["weights"] = weights
-        if self.spec.name == "huma":
-            from huma.hybrid.controller import HumaConfig
-
-            recipe["defaults"] = asdict(HumaConfig())
-        if self.spec.name == "rl":
-            from huma.rl.policy import ESCAPE_STEPS
-            from huma.policies.stuck import StuckConfig
-
-            recipe["defaults"] = {"escape": asdict(StuckConfig()), "escape_steps": ESCAPE_STEPS}
-        recipe = json.dumps(recipe, sort_keys=True, default=str)
-        return f"{self.set_name}/{self.spec.name}-{hashlib.sha1(recipe.encode()).hexdigest()[:10]}"
-
-
-def _digest(path: str) -> str:
-    """First 12 hex digits of the SHA-1 of a file, or of a folder's weight files and prompt card; 'missing' if absent."""
-    from huma.reasoning.card import PROMPT_CARD
-
-    p = Path(path)
-    files = sorted([*p.glob("*.safetensors"), *p.glob(PROMPT_CARD)]) if p.is_dir() else [p] if p.is_file() else []
-    if not files:
-        return "missing"
-    return _digest_files(tuple((str(f), f.stat().st_size, f.stat().st_mtime_ns) for f in files))
-
-
-@functools.lru_cache(maxsize=64)
-def _digest_files(files: tuple[tuple[str, int, int], ...]) -> str:  # keyed by size and mtime too
-    h = hashlib.sha1()
-    for name, _, _ in files:
-        h.update(Path(name).read_bytes())
-    return h.hexdigest()[:12]
-
-
-def weights_digests(spec: PolicySpec) -> dict:
-    """Digests of the RL checkpoint and the reasoner weights (and adapter) a policy recipe loads."""
-    kw, out = spec.kwargs, {}
-    if spec.name == "rl" or (spec.name == "huma" and kw.get("fast_policy", "rl") == "rl"):
-        from huma.rl.policy import default_checkpoint_path
-
-        out["checkpoint"] = _digest(str(kw.get("checkpoint") or default_checkpoint_path()))
-    if spec.name in ("huma", "vlm"):
-        from huma.hybrid.reasoners import shipped_reasoner_dir
-
-        reasoner = kw.get("reasoner") or "shipped"
-        model = shipped_reasoner_dir(spec.name) if reasoner == "shipped" else kw.get("model") if reasoner == "transformers" else None
-        if model:
-            out["reasoner"] = _digest(str(model))
-        if kw.get("adapter"):
-            out["adapter"] = _digest(str(kw["adapter"]))
-    return out
+        recipe = {**policy_recipe(self.spec), "limit": self.limit, "world": list(self.world)}
+        return f"{self.set_name}/{self.spec.name}-{recipe_hash(recipe)}"
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,12 @@
 """Parallel, resumable evaluation: one JSON line per episode in ``DIR/episodes.jsonl``.
 
 Episodes run in worker processes (spawned, so torch and numba start clean); each finished
-episode is appended and flushed at once, so an interrupted run resumes by skipping the episode
-ids already in the file. ``--shard i/N`` keeps every N-th episode starting at i, so a cluster can
-split a run and ``merge_results`` joins the shards.
+episode is appended as one newline-terminated write and flushed to disk at once, so an
+interrupted run resumes by skipping the episode ids already in the file. Only complete lines are
+rows: a torn last line (a run killed mid-write) is never read as one and is cut before new rows
+are appended. A run resumes only with the settings its folder records (``run_record``) and holds
+the folder's lock while it writes. ``--shard i/N`` keeps every N-th episode starting at i, so a
+cluster can split a run and ``merge_results`` joins the shards.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from huma.bench import run_record
 from huma.sim.config import WorldConfig
 from huma.errors import HumaError
 from huma.sim.metrics import aggregate
@@ -61,20 +65,38 @@ def drop_torn_tail(path: Path) -> None:
         return
     data = path.read_bytes()
     if data and not data.endswith(b"\n"):
-        path.write_bytes(data[: data.rfind(b"\n") + 1])
+        with path.open("r+b") as f:
+            f.truncate(data.rfind(b"\n") + 1)
 
 
 def read_rows(path: Path) -> list[dict]:
-    """Rows of a results file; a torn last line (killed mid-write) is dropped."""
+    """Rows of a results file: its complete lines (a torn last line, killed mid-write, is not a row).
+
+    A complete line that is not a JSON object with an ``episode_id`` is a damaged file: a
+    one-line ``HumaError`` names it and the line.
+    """
     if not path.exists():
         return []
+    data = path.read_bytes()
     rows = []
-    for line in path.read_text().splitlines():
+    for number, line in enumerate(data[: data.rfind(b"\n") + 1].splitlines(), start=1):
         try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue
+            row = json.loads(line)
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            row = None
+        if not isinstance(row, dict) or "episode_id" not in row:
+            raise HumaError(f"{path}: line {number} is not a results row (a JSON object with an 'episode_id'); "
+                            "remove the line, or start the folder afresh")
+        rows.append(row)
     return rows
+
+
+def _append_line(fd: int, line: bytes) -> None:
+    """One row: written whole (looping over short writes) and flushed to disk before the next."""
+    view = memoryview(line)
+    while view:
+        view = view[os.write(fd, view):]
+    os.fsync(fd)
 
 
 _worker = {}
@@ -110,29 +132,60 @@ def evaluate(
     shard: tuple[int, int] = (0, 1),
     progress: bool = True,
     extra_fields: dict | None = None,
+    force_new: bool = False,
+    options: dict | None = None,
 ) -> list[dict]:
-    """Run ``episodes`` with ``spec`` and return all rows (old and new) of ``out_dir``."""
+    """Run ``episodes`` with ``spec`` and return all rows (old and new) of ``out_dir``.
+
+    The folder's ``run.json`` must record the same settings (``options`` adds the caller's own,
+    e.g. ``--humans``), else a one-line ``HumaError`` names what differs; ``force_new`` deletes
+    the folder's rows and record first. A second writer to the same folder fails at once.
+    """
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / RESULTS_FILE
     ids = [e.episode_id for e in episodes]
     if len(set(ids)) != len(ids):
         raise HumaError("episode ids must be unique within a run")
-    drop_torn_tail(path)
-    done = {r["episode_id"] for r in read_rows(path)}
+    record = run_record.run_record(spec, episodes, config, seed, options)
+    with run_record.locked(out_dir):
+        if force_new:
+            path.unlink(missing_ok=True)
+            (out_dir / run_record.RECORD_FILE).unlink(missing_ok=True)
+        drop_torn_tail(path)
+        old = read_rows(path)
+        run_record.claim(out_dir, record, bool(old), lambda: all(r.get("method") == spec.display for r in old))
+        rows = _run(spec, episodes, config, path, {r["episode_id"] for r in old}, workers, seed, shard, progress,
+                    extra_fields)
+    i, n = shard
+    wanted = {episodes[k].episode_id for k in range(len(episodes)) if k % n == i}
+    return first_per_episode(r for r in rows if r["episode_id"] in wanted)
+
+
+def first_per_episode(rows) -> list[dict]:
+    """The first row of each episode id, in order (a folder doubled by an older huma counts once)."""
+    seen, out = set(), []
+    for r in rows:
+        if r["episode_id"] not in seen:
+            seen.add(r["episode_id"])
+            out.append(r)
+    return out
+
+
+def _run(spec, episodes, config, path, done, workers, seed, shard, progress, extra_fields) -> list[dict]:
+    """Append a row for every episode of the shard not in ``done``; all rows of the file."""
     i, n = shard
     todo = [k for k in range(len(episodes)) if k % n == i and episodes[k].episode_id not in done]
     bar = tqdm(total=len(todo), desc=spec.display, disable=not progress, unit="ep")
     t0 = time.perf_counter()
     steps = 0
-    with path.open("a") as f:
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
 
         def write(row):
             nonlocal steps
             row.update(extra_fields or {})
             row["method"] = spec.display
-            f.write(json.dumps(row) + "\n")
-            f.flush()
+            _append_line(fd, (json.dumps(row) + "\n").encode())
             steps += row["steps"]
             bar.update(1)
             bar.set_postfix(steps_s=f"{steps / max(time.perf_counter() - t0, 1e-9):.0f}")
@@ -150,10 +203,10 @@ def evaluate(
             _init_worker(spec, episodes, config, seed)
             for k in todo:
                 write(_run_index(k))
+    finally:
+        os.close(fd)
     bar.close()
-    rows = read_rows(path)
-    wanted = {episodes[k].episode_id for k in range(len(episodes)) if k % n == i}
-    return [r for r in rows if r["episode_id"] in wanted]
+    return read_rows(path)
 
 
 def summarize(rows: list[dict]) -> dict:
@@ -170,14 +223,17 @@ def summarize(rows: list[dict]) -> dict:
 
 
 def merge_results(shard_dirs: list[Path], out_dir: Path) -> Path:
-    """Join shard result files into one, keeping the first row of each episode id."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    seen, rows = set(), []
-    for d in shard_dirs:
-        for r in read_rows(Path(d) / RESULTS_FILE):
-            if r["episode_id"] not in seen:
-                seen.add(r["episode_id"])
-                rows.append(r)
+    """Join shard result files into one, keeping the first row of each episode id.
+
+    The shards must record equal settings; their record goes with the joined rows.
+    """
+    records = [r for r in map(run_record.read_record, shard_dirs) if r is not None]
+    if any(r != records[0] for r in records):
+        raise HumaError(f"{', '.join(map(str, shard_dirs))}: the shards were run with different settings")
+    rows = first_per_episode(r for d in shard_dirs for r in read_rows(Path(d) / RESULTS_FILE))
     path = out_dir / RESULTS_FILE
-    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    with run_record.locked(out_dir):
+        run_record.write_atomic(path, "".join(json.dumps(r) + "\n" for r in rows))
+        if records:
+            run_record.write_record(out_dir, records[0])
     return path

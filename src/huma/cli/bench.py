@@ -15,7 +15,6 @@ episode, written as it finishes; re-running skips finished episodes), ``episodes
 
 from __future__ import annotations
 
-import hashlib
 import json
 import multiprocessing as mp
 import os
@@ -31,6 +30,7 @@ from tqdm import tqdm
 
 from huma.bench import paper
 from huma.bench.paper import BenchSettings, EpisodeSet, Run, Table
+from huma.bench.run_record import file_digest
 from huma.bench.runner import evaluate, merge_results, parse_shard, read_rows, summarize
 from huma.sim.sets import BUILTIN_SETS
 from huma.bench.tables import csv_table, markdown_table
@@ -71,6 +71,8 @@ def register(subparsers) -> None:
                    help="i/N: run every N-th episode of every run; 'auto' reads RANK and WORLD_SIZE (torchrun) "
                         "and writes to OUT/shards/RANK")
     p.add_argument("--merge", nargs="+", default=None, metavar="SHARD_DIR", help="join shard folders into --out")
+    p.add_argument("--force-new", action="store_true",
+                   help="start every run folder this invocation uses afresh (delete its rows and run record)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-plots", action="store_true")
     add_world_arguments(p)
@@ -111,7 +113,7 @@ def build_map_set(paths: list[Path], num: int, seed: int, out: Path) -> Path:
 
     target = out / "episodes" / "maps.json.gz"
     # names and content hashes, not paths: the same maps elsewhere (another clone, CI) match
-    recipe = {"maps": [p.name for p in paths], "sha1": [hashlib.sha1(p.read_bytes()).hexdigest()[:12] for p in paths],
+    recipe = {"maps": [p.name for p in paths], "sha1": [file_digest(p) for p in paths],
               "num": num, "seed": seed}
     stamp = target.with_name("maps.recipe.json")
     if target.exists() and stamp.exists():
@@ -191,7 +193,7 @@ def unique_runs(tables: list[Table]) -> list[Run]:
 
 
 def run_all(runs: list[Run], s: BenchSettings, config, out: Path, workers: int, shard, seed: int,
-            progress: bool = True) -> dict[str, dict]:
+            progress: bool = True, force_new: bool = False) -> dict[str, dict]:
     """Evaluate every run (resuming) and return table cells per run key.
 
     A run with enough episodes shares its episodes over a pool of ``workers``. Smaller runs (all
@@ -208,14 +210,16 @@ def run_all(runs: list[Run], s: BenchSettings, config, out: Path, workers: int, 
         cfg = replace(config, **dict(run.world)) if run.world else config
         pool_size = workers if len(eps) >= MIN_EPISODES_PER_WORKER * workers else 1
         jobs.append((run, eps, cfg, pool_size))
-    small = [(run.spec, eps, cfg, out / "runs" / run.key, seed, shard)
+    small = [(run.spec, eps, cfg, out / "runs" / run.key, seed, shard, force_new)
              for run, eps, cfg, pool_size in jobs if pool_size == 1]
-    if workers > 1 and len(small) > 1:
+    side_by_side = workers > 1 and len(small) > 1
+    if side_by_side:
         _evaluate_side_by_side(small, workers, progress)
     cells = {}
     for run, eps, cfg, pool_size in jobs:
+        fresh = force_new and not (side_by_side and pool_size == 1)  # those were started afresh side by side
         rows = evaluate(run.spec, eps, cfg, out / "runs" / run.key, workers=pool_size, seed=seed, shard=shard,
-                        progress=progress)
+                        progress=progress, force_new=fresh)
         order = {e.episode_id: k for k, e in enumerate(eps)}
         rows.sort(key=lambda r: order[r["episode_id"]])
         cells[run.key] = paper.summary_cells(summarize(rows))
@@ -223,8 +227,8 @@ def run_all(runs: list[Run], s: BenchSettings, config, out: Path, workers: int, 
 
 
 def _evaluate_run(job: tuple) -> None:
-    spec, eps, cfg, out_dir, seed, shard = job
-    evaluate(spec, eps, cfg, out_dir, seed=seed, shard=shard, progress=False)
+    spec, eps, cfg, out_dir, seed, shard, force_new = job
+    evaluate(spec, eps, cfg, out_dir, seed=seed, shard=shard, progress=False, force_new=force_new)
 
 
 def _evaluate_side_by_side(jobs: list[tuple], workers: int, progress: bool) -> None:
@@ -312,6 +316,8 @@ def cmd_bench(args) -> int:
     shard = parse_shard(args.shard)
     if args.merge and args.shard:
         raise HumaError("--merge joins finished shards; do not combine it with --shard")
+    if args.merge and args.force_new:
+        raise HumaError("--merge joins finished shards; --force-new would delete the joined rows")
     config = world_config_from_args(args)
     s = settings_from_args(args, out)
     tables = selected_tables(args, s)
@@ -319,7 +325,8 @@ def cmd_bench(args) -> int:
     check_policies(runs)  # before any episode runs
     if args.merge:
         merge_shards(args.merge, runs, out)
-    cells = run_all(runs, s, config, out, args.workers, shard, args.seed, progress=sys.stderr.isatty())
+    cells = run_all(runs, s, config, out, args.workers, shard, args.seed, progress=sys.stderr.isatty(),
+                    force_new=args.force_new)
     if shard != (0, 1):
         print(f"shard {args.shard} done in {(time.perf_counter() - started) / 60:.1f} min; "
               f"join the shards with: huma bench --merge SHARD_DIRS... --out {out} (same flags)")

@@ -133,7 +133,8 @@ def cmd_eval(args) -> int:
         from dataclasses import replace
 
         config = replace(config, rgb=True)  # an RGB input setting of the reasoner
-    rows = evaluate(spec, episodes, config, args.out, workers=args.workers, seed=args.seed, shard=shard)
+    rows = evaluate(spec, episodes, config, args.out, workers=args.workers, seed=args.seed, shard=shard,
+                    force_new=args.force_new, options={"humans": args.humans})
     summary = {"method": spec.display, **summarize(rows)}
     cols = ["method", "episodes", "SR", "SPL", "PSC", "H-Coll", "steps/s"]
     cols += [k for k in ("vlm_calls", "vlm_step_share", "vlm_ms_per_call", "vlm_fallbacks") if k in summary]
@@ -266,7 +267,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("eval", help="evaluate a policy on an episode set; one JSON line per episode")
     add_policy_arguments(p)
     p.add_argument("--episodes", default="val", help="built-in set (val, test, train, smoke) or a .json.gz file")
-    p.add_argument("--out", required=True, help="output directory (re-running resumes)")
+    p.add_argument("--out", required=True,
+                   help="output directory; re-running with the same settings resumes (other settings are refused)")
+    p.add_argument("--force-new", action="store_true",
+                   help="start --out afresh: delete its episode rows and run record, then run every episode")
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--shard", default=None, help="i/N: run every N-th episode starting at i")
