@@ -97,3 +97,46 @@ def test_hyperparameter_diff_lists_every_difference():
     diffs = ckpt.diff_hyperparameters({"ppo.lr": 2.5e-4, "seed": 0, "layers": [1, 2]},
                                       {"ppo.lr": 1e-3, "seed": 0, "layers": (1, 2), "new": True})
     assert diffs == ["new: '<absent>' -> True", "ppo.lr: 0.00025 -> 0.001"]
+
+
+def _hostile(tmp_path, tiny, **fields):
+    import dataclasses
+    import json
+
+    from safetensors.torch import save_file
+
+    path = tmp_path / "hostile.safetensors"
+    meta = {"format": ckpt.FORMAT, "kind": "inference", "net_config": json.dumps({**dataclasses.asdict(tiny), **fields})}
+    save_file({"net.actor.weight": torch.zeros(4, 32)}, str(path), metadata=meta)
+    return path
+
+
+@pytest.mark.parametrize("fields, named", [({"hidden_size": 40000}, "'hidden_size' must be an integer in 1..2048"),
+                                           ({"layers": [1, 1, 1, 10**6]}, "'layers' must be integers in 1..8"),
+                                           ({"rnn_layers": True}, "'rnn_layers' must be an integer"),
+                                           ({"block": "huge"}, "'block' must be one of basic, bottleneck"),
+                                           ({"ngroups": 3}, "'ngroups' must divide base_planes"),
+                                           ({"name": "x" * 1000}, "'name' must be a text")])
+def test_hostile_metadata_is_refused_before_any_network_is_built(tmp_path, tiny, monkeypatch, fields, named):
+    monkeypatch.setattr(ckpt, "PointNavNet", lambda cfg: pytest.fail("built a network from hostile metadata"))
+    with pytest.raises(ckpt.CheckpointError, match="hostile.safetensors: bad 'net_config' metadata") as e:
+        ckpt.load_inference(_hostile(tmp_path, tiny, **fields))
+    assert named in str(e.value)
+
+
+def test_every_net_config_field_has_a_bound():
+    import dataclasses
+
+    assert {f.name for f in dataclasses.fields(rl.NetConfig)} == set(rl.NET_CONFIG_LIMITS) | {"name"}
+    for preset in rl.NET_CONFIGS.values():
+        assert rl.NetConfig.from_dict(preset.to_dict()) == preset  # the shipped shapes are inside the bounds
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_non_finite_weights_are_refused_naming_the_file_and_tensor(tmp_path, tiny, bad):
+    net = rl.PointNavNet(tiny)
+    with torch.no_grad():
+        net.actor.weight.fill_(bad)
+    path = ckpt.save_inference(tmp_path / "diverged.safetensors", net)
+    with pytest.raises(ckpt.CheckpointError, match=r"diverged.safetensors: tensor 'net.actor.weight' holds non-finite"):
+        ckpt.load_inference(path)

@@ -9,6 +9,10 @@ Two kinds of file:
 - **inference checkpoint**: only ``net.*``, with the network config in the safetensors metadata
   (no auxiliary heads, no optimizer). This is what ships in ``huma/assets/rl/``.
 
+A file is checked before anything is built from it: the metadata's network config against the
+bounds of ``NET_CONFIG_LIMITS`` (so it cannot ask for a network of any size), and every floating
+tensor for NaN and inf (damaged weights would otherwise load and act, e.g. STOP at once).
+
 Both carry the network config, so a file always rebuilds its own architecture; loading into a
 different architecture fails with the mismatched key names.
 """
@@ -53,6 +57,10 @@ def read_tensors(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, s
     except (SafetensorError, OSError, ValueError) as e:
         raise CheckpointError(f"{path}: not a readable safetensors file ({e}); "
                               "huma never unpickles weights, convert .pth files to safetensors first") from None
+    for name, t in tensors.items():
+        if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+            raise CheckpointError(f"{path}: tensor {name!r} holds non-finite values (NaN or inf); "
+                                  "the weights are damaged (a diverged training run?)")
     return tensors, metadata
 
 
@@ -114,7 +122,7 @@ def load_inference(path: str | Path, expected: NetConfig | None = None) -> Point
                                   "is this a huma RL checkpoint?")
         try:
             expected = NetConfig.from_dict(json.loads(meta["net_config"]))
-        except (ValueError, TypeError, KeyError) as e:
+        except (ValueError, TypeError, KeyError, HumaError) as e:
             raise CheckpointError(f"{path}: bad 'net_config' metadata ({e})") from None
     net = PointNavNet(expected)
     load_module_strict(net, tensors, "net.", str(path))

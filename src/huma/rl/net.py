@@ -70,13 +70,59 @@ class NetConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> "NetConfig":
+        """A config read from a file: every field is checked against ``NET_CONFIG_LIMITS`` first.
+
+        So a file cannot make the loader build (and allocate) a network of any size it likes.
+        """
+        if not isinstance(d, dict):
+            raise HumaError(f"net config: must be an object, got {type(d).__name__}")
         fields = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(d) - fields)
         if unknown:
             raise HumaError(f"net config: unknown fields {unknown}; expected a subset of {sorted(fields)}")
         d = dict(d)
-        d["layers"] = tuple(d["layers"])
-        return cls(**d)
+        if "layers" in d:
+            layers = d["layers"]
+            if not isinstance(layers, (list, tuple)) or len(layers) != 4:
+                raise HumaError(f"net config: field 'layers' must be a list of four block counts, got {layers!r}")
+            d["layers"] = tuple(layers)
+        for name, value in d.items():
+            _check_limit(name, value)
+        if "base_planes" in d and "ngroups" in d and d["base_planes"] % d["ngroups"]:
+            raise HumaError(f"net config: field 'ngroups' must divide base_planes ({d['base_planes']}), "
+                            f"got {d['ngroups']}")
+        try:
+            return cls(**d)
+        except TypeError as e:  # a required field is absent
+            raise HumaError(f"net config: {e}") from None
+
+
+NET_CONFIG_LIMITS: dict[str, tuple[int, int] | tuple[str, ...]] = {
+    # integer fields: inclusive (low, high); far above both presets, far below what exhausts memory
+    "layers": (1, 8), "base_planes": (1, 128), "ngroups": (1, 128), "encoder_input": (32, 512),
+    "compressed_size": (1, 8192), "visual_size": (1, 4096), "hidden_size": (1, 2048), "rnn_layers": (1, 4),
+    "goal_embed": (1, 512), "action_embed": (1, 512), "num_actions": (1, 16),
+    # choice fields
+    "block": ("basic", "bottleneck"),
+}
+"""Bounds on every :class:`NetConfig` field a file may set (``name`` is any short text)."""
+
+
+def _check_limit(name: str, value) -> None:
+    if name == "name":
+        if not isinstance(value, str) or not 0 < len(value) <= 64:
+            raise HumaError(f"net config: field 'name' must be a text of 1 to 64 characters, got {value!r}")
+        return
+    limit = NET_CONFIG_LIMITS[name]
+    if isinstance(limit[0], str):
+        if value not in limit:
+            raise HumaError(f"net config: field {name!r} must be one of {', '.join(limit)}, got {value!r}")
+        return
+    lo, hi = limit
+    for v in value if name == "layers" else (value,):
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise HumaError(f"net config: field {name!r} must be {'integers' if name == 'layers' else 'an integer'} "
+                            f"in {lo}..{hi}, got {value!r}")
 
 
 NET_CONFIGS: dict[str, NetConfig] = {
