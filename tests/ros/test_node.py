@@ -268,3 +268,42 @@ def test_depth_clock_waits_for_odometry_of_the_same_step():
     node.on_odom(compose.odometry(0.25, 0.0, 0.0, t + 250 * MS))
     node.on_humans(compose.pose_array(np.array([[2.0, 2.0]]), t + 250 * MS))
     assert node.decide() == Action.FORWARD
+
+
+YEAR_NS = 365 * 24 * 3600 * 10**9
+
+
+def test_a_depth_stamp_from_the_future_is_dropped_and_later_frames_still_count():
+    node, policy, clock = make_node([Action.LEFT])
+    feed(node, clock)
+    node.on_depth(compose.depth_image(np.full((128, 128), 2.0), clock.ns + 3 * YEAR_NS))  # a wrong clock
+    assert any("ahead of the node's clock dropped" in e for e in status_of(node)["events"])
+    clock.ns += 100 * MS
+    feed(node, clock, goal=None)
+    assert node.command().state != "stale: /camera/depth/image_raw"
+    assert node.decide() == Action.LEFT
+
+
+def test_a_clock_jump_back_restarts_the_order_check():
+    """With the depth clock (no wall clock to bound against) a future stamp gets in; the next frames recover."""
+    node, policy, clock = make_node([Action.LEFT], clock="depth")
+    t = clock.ns
+    node.on_depth(compose.depth_image(np.full((128, 128), 2.0), t + 3 * YEAR_NS))
+    clock.ns += 100 * MS
+    feed(node, clock)
+    assert node.now() == clock.ns  # back on the sender's real clock
+    assert any("stamps jumped back" in e and "order check restarted" in e for e in status_of(node)["events"])
+    assert node.decide() == Action.LEFT
+
+
+def test_small_reorders_are_dropped_until_too_many_in_a_row():
+    node, _, clock = make_node([Action.FORWARD], reorder_limit=3)
+    t = clock.ns
+    node.on_odom(compose.odometry(0, 0, 0, t))
+    for k in range(1, 3):
+        node.on_odom(compose.odometry(1.0, 0, 0, t - k * MS))
+    assert node._pose.x == 0.0  # two stray old messages: dropped
+    node.on_odom(compose.odometry(1.0, 0, 0, t - 3 * MS))
+    assert node._pose.x == 1.0  # the third in a row: the sender's clock went back
+    events = status_of(node)["events"]
+    assert events["/odom: out-of-order stamp dropped"] == 2 and any("order check restarted" in e for e in events)

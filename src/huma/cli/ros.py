@@ -71,6 +71,8 @@ def _add_node_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rate", type=float, default=node.rate_hz, help="command re-send rate, Hz (>= 10)")
     parser.add_argument("--stale-timeout", type=float, default=node.stale_timeout_s,
                         help="zero velocity when an input is older than this, s")
+    parser.add_argument("--max-stamp-ahead", type=float, default=node.max_stamp_ahead_s,
+                        help="with --clock wall, drop messages stamped further ahead of this machine's clock, s")
     parser.add_argument("--no-humans", action="store_true", help="do not require a people tracker")
     parser.add_argument("--use-map", action="store_true",
                         help="read the known map (OccupancyGrid, odometry frame) so planners (astar, orca) run")
@@ -102,7 +104,8 @@ def _node_config(args: argparse.Namespace):
                         map=args.map_topic)
     frames = FrameNames(odom=args.odom_frame, base=args.base_frame, camera=args.camera_frame)
     return NodeConfig(topics=topics, frames=frames, actions=actions, stamped=args.stamped, rate_hz=args.rate,
-                      stale_timeout_s=args.stale_timeout, require_humans=not args.no_humans, clock=args.clock,
+                      stale_timeout_s=args.stale_timeout, max_stamp_ahead_s=args.max_stamp_ahead,
+                      require_humans=not args.no_humans, clock=args.clock,
                       depth_size=(height, width), input_qos=args.input_qos, use_map=args.use_map)
 
 

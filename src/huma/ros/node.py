@@ -17,6 +17,11 @@ Behaviour (issue 6, ``shared/notes/ros2-dds.md`` §8):
 - Each goal message starts a new navigation: ``policy.reset``, the STOP latch is cleared.
 - Bad input (wrong encoding or frame, NaN, empty or out-of-order/duplicated messages) is dropped
   or repaired and counted in the status ``events``; nothing a message holds can crash the node.
+- Stamps: with the wall clock, a message stamped more than ``max_stamp_ahead_s`` ahead of the
+  node's clock is dropped. A stamp more than ``stamp_jump_back_s`` older than its topic's newest,
+  or ``reorder_limit`` older stamps in a row, mean the sender's clock jumped: the topic's order
+  check restarts from that message. Both are reported, so one wrongly stamped message cannot
+  blind the node.
 
 ``clock="depth"`` makes the node's time follow the newest depth stamp, the way ``use_sim_time``
 follows ``/clock``: holds then last in simulated time and ``TwistStamped`` carries the stamp of
@@ -98,6 +103,7 @@ class NavigationNode:
         self._arrival_clock = arrival_clock
         self._lock = threading.RLock()
         self._last_stamp: dict[str, int] = {}
+        self._older: Counter[str] = Counter()
         self._arrival: dict[str, int] = {}
         self._events: Counter[str] = Counter()
         self._depth: Optional[np.ndarray] = None
@@ -148,18 +154,35 @@ class NavigationNode:
         with self._lock:
             try:
                 stamp = msg.header.stamp.to_ns()
-                last = self._last_stamp.get(key)
-                if last is not None and stamp < last:
-                    self.report(f"{topic}: out-of-order stamp dropped")
-                    return
-                if last is not None and stamp == last:
-                    self.report(f"{topic}: duplicated stamp dropped")
+                if not self._in_order(key, topic, stamp):
                     return
                 apply(msg, stamp)
                 self._last_stamp[key] = stamp
+                self._older[key] = 0
                 self._arrival[key] = self._arrival_clock()
             except Exception as error:  # malformed messages are reported, never fatal
                 self.report(f"{topic}: {error}")
+
+    def _in_order(self, key: str, topic: str, stamp: int) -> bool:
+        """Whether a message with ``stamp`` is used: not from the future, newer than the last, or after a clock jump."""
+        cfg = self.config
+        if cfg.clock == "wall" and stamp - self._clock() > cfg.max_stamp_ahead_s * 1e9:
+            self.report(f"{topic}: stamp more than {cfg.max_stamp_ahead_s:g} s ahead of the node's clock dropped")
+            return False
+        last = self._last_stamp.get(key)
+        if last is None or stamp > last:
+            return True
+        if stamp == last:
+            self.report(f"{topic}: duplicated stamp dropped")
+            return False
+        self._older[key] += 1
+        if last - stamp <= cfg.stamp_jump_back_s * 1e9 and self._older[key] < cfg.reorder_limit:
+            self.report(f"{topic}: out-of-order stamp dropped")
+            return False
+        self.report(f"{topic}: stamps jumped back {(last - stamp) / 1e9:.3f} s (sender clock reset); order check restarted")
+        if key == "depth" and cfg.clock == "depth":
+            self._hold_until = -1  # a hold counted in the old clock's time would never end
+        return True
 
     def on_depth(self, msg: Image) -> None:
         arrival = self._arrival_clock()

@@ -43,6 +43,15 @@ class NodeConfig:
     """Command re-send rate; each action is held for its duration."""
     status_hz: float = 2.0
     stale_timeout_s: float = 0.5
+    max_stamp_ahead_s: float = 1.0
+    """With ``clock="wall"``, a message stamped further ahead of the system clock than this is
+    dropped and reported (robot and node clocks must agree to about this)."""
+    stamp_jump_back_s: float = 1.0
+    """A stamp this much older than its topic's newest one means the sender's clock jumped back:
+    the topic's order check restarts at once, and the message is used (reported)."""
+    reorder_limit: int = 5
+    """This many older stamps in a row on a topic also restart its order check (reported), so
+    one message from a wrong clock can never silence a topic for good."""
     require_humans: bool = True
     """Treat a silent people tracker as stale input (zero velocity)."""
     clock: str = "wall"
@@ -67,3 +76,8 @@ class NodeConfig:
             raise HumaError(f"NodeConfig.input_qos must be 'sensor' or 'reliable', got {self.input_qos!r}")
         if not self.stale_timeout_s > 0:
             raise HumaError(f"NodeConfig.stale_timeout_s must be positive, got {self.stale_timeout_s}")
+        for name in ("max_stamp_ahead_s", "stamp_jump_back_s"):
+            if not getattr(self, name) > 0:
+                raise HumaError(f"NodeConfig.{name} must be positive, got {getattr(self, name)}")
+        if isinstance(self.reorder_limit, bool) or not isinstance(self.reorder_limit, int) or self.reorder_limit < 1:
+            raise HumaError(f"NodeConfig.reorder_limit must be an integer >= 1, got {self.reorder_limit!r}")
