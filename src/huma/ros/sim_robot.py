@@ -20,6 +20,7 @@ import json
 import math
 import queue
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
@@ -63,6 +64,12 @@ def sensor_messages(world: Any, stamp_ns: int, frames: FrameNames) -> dict[str, 
     }
 
 
+def _number(status: dict, key: str) -> Optional[float]:
+    """A numeric status field, or None when absent or not a number."""
+    value = status.get(key)
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+
+
 def goal_message(world: Any, stamp_ns: int, frames: FrameNames) -> PoseStamped:
     return compose.pose_stamped(world.goal[0], world.goal[1], stamp_ns, frames.odom)
 
@@ -85,6 +92,8 @@ class SimRobot:
         bus.subscribe(topics.status, String, lambda m: self._inbox.put(("status", m)), RELIABLE_QOS)
         self._bus = bus
         self.stamp_ns = START_NS
+        self.ignored_status = 0
+        """Status messages that were not a JSON object (another publisher on the topic?)."""
         self.dt_ns = int(round(env.config.step.dt * 1e9))
 
     def wait_for_node(self) -> None:
@@ -109,8 +118,8 @@ class SimRobot:
                 kind, msg = self._next(deadline)
                 if kind != "status":
                     continue
-                status = json.loads(msg.data)
-                node_map = status.get("map")
+                status = self._status(msg)
+                node_map = _number(status, "map")
                 if status.get("goal") == goal and (node_map is None or abs(node_map * 1e9 - map_stamp_ns) < 1e3):
                     return
         except queue.Empty:
@@ -138,12 +147,24 @@ class SimRobot:
                 if motion is not None:
                     return motion
             elif kind == "status":
-                status = json.loads(msg.data)
-                last_state = status.get("state", last_state)
-                decided = status.get("decided_at")
+                status = self._status(msg)
+                if isinstance(status.get("state"), str):
+                    last_state = status["state"]
+                decided = _number(status, "decided_at")
                 if (decided is not None and decided * 1e9 >= stamp_ns - 1e3
                         and status.get("action") in ("STOP", "PAUSE")):
                     return Action[status["action"]]
+
+    def _status(self, msg: String) -> dict:
+        """The node's JSON status; anything else on the topic is counted in ``ignored_status`` and read as ``{}``."""
+        try:
+            status = json.loads(msg.data)
+        except (TypeError, ValueError):
+            status = None
+        if not isinstance(status, dict):
+            self.ignored_status += 1
+            return {}
+        return status
 
     def _publish_sensors(self) -> None:
         messages = sensor_messages(self.env.world, self.stamp_ns, self.config.frames)
@@ -182,4 +203,7 @@ def run_sim(episodes: list, world_config: Any, seed: int = 0, bus: Optional[DdsB
         rows.append(row)
         if on_row is not None:
             on_row(row)
+    if robot.ignored_status:
+        warnings.warn(f"huma ros sim: ignored {robot.ignored_status} message(s) on {config.topics.status} that were "
+                      "not a JSON status object", stacklevel=2)
     return rows
