@@ -167,3 +167,16 @@ def test_stats_command_prints_the_table(tmp_path, capsys):
     assert args.func(args) == 0
     assert "| street.txt | 3 | 1.25/1.25/1.25 |" in capsys.readouterr().out
     assert json.loads((tmp_path / "s.json").read_text())[0]["speed"]["p50"] == pytest.approx(1.25)
+
+
+def test_one_far_off_position_is_refused_instead_of_a_huge_scene(tmp_path):
+    from huma.errors import HumaError, InputError
+    from huma.sim.crowd.replay import open_scene
+
+    walker = [(10 * k, 1, 0.5 * k, 1.0) for k in range(20)]
+    jump = write_tracks(tmp_path / "jump.txt", walker + [(200, 1, 800.0, 1.0)])
+    with pytest.raises(InputError, match=r"jump.txt: moves pedestrian 1 790.5 m between frames 190 and 200"):
+        read_tracks(jump)
+    lone = read_tracks(write_tracks(tmp_path / "lone.txt", sorted(walker + [(100, 2, 800.0, 0.0)])))  # one far sample
+    with pytest.raises(HumaError, match=r"lone.txt: the tracks span 800 x 1 m .* more than the 200 m"):
+        open_scene(lone)

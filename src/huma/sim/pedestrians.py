@@ -35,6 +35,8 @@ MAX_GAP_SAMPLES = 2
 """A longer gap between two samples of one id splits it into two tracks."""
 TRACK_SUFFIXES = (".txt", ".csv", ".tsv")
 SPLIT_ID_STRIDE = 100000
+MAX_SPEED_MPS = 12.0
+"""Faster than a sprint between two samples of one track: an annotation error (the file is refused)."""
 
 
 @dataclass(frozen=True)
@@ -205,11 +207,24 @@ def read_tracks(path: str | Path, sample_period: float | None = None, corner_tol
         sel = rows[rows[:, 1] == pid]
         t = (sel[:, 0] - first) / frame_step * sample_period
         cuts = np.flatnonzero(np.diff(t) > MAX_GAP_SAMPLES * sample_period + 1e-9) + 1
+        _check_speed(path, pid, sel[:, 0], t, sel[:, 2:4])
         for k, (piece_t, piece_xy) in enumerate(zip(np.split(t, cuts), np.split(sel[:, 2:4], cuts))):
             # the k-th piece of a split track gets id pid + k * SPLIT_ID_STRIDE
             tracks.append(Track(int(pid) + k * SPLIT_ID_STRIDE, piece_t, piece_xy, simplify(piece_xy, corner_tolerance)))
     return TrackSet(str(path), tuple(tracks), first, frame_step, hashlib.sha1(path.read_bytes()).hexdigest()[:12],
                     sample_period)
+
+
+def _check_speed(path: Path, pid: float, frames: np.ndarray, t: np.ndarray, xy: np.ndarray) -> None:
+    """Refuse a track with a jump no walker makes (one position hundreds of metres off, say)."""
+    if len(t) < 2:
+        return
+    speed = np.hypot(*np.diff(xy, axis=0).T) / np.diff(t)
+    k = int(np.argmax(speed))
+    if speed[k] > MAX_SPEED_MPS:
+        raise InputError(str(path), None, f"moves pedestrian {pid:g} {np.hypot(*(xy[k + 1] - xy[k])):.1f} m between "
+                                          f"frames {frames[k]:g} and {frames[k + 1]:g} ({speed[k]:.0f} m/s, more "
+                                          f"than {MAX_SPEED_MPS:g}): a wrong position?")
 
 
 @lru_cache(maxsize=32)

@@ -44,6 +44,8 @@ from huma.sim.scene import WALL_HEIGHT, Scene
 MARGIN_M = 2.0
 RESOLUTION = 0.05
 LARGE_EXTENT_M = 50.0
+MAX_EXTENT_M = 200.0
+"""The widest area a replay scene may cover (2,000 x 2,000 cells); ETH / UCY scenes span about 25 m."""
 FLOW_WINDOW_S = 30.0
 MIN_CROSSING_M = 4.0
 START_CLEARANCE_M = 1.5
@@ -132,9 +134,14 @@ def resolve_track_file(episode: Episode, pedestrians: str | None) -> Path:
 def open_scene(tracks: TrackSet, margin: float = MARGIN_M) -> Scene:
     """Open floor over the tracks' extent plus ``margin``, with a one-cell wall at the border.
 
-    Cells are 5 cm, or 10 cm when the extent exceeds ``LARGE_EXTENT_M`` (geodesic fields stay fast).
+    Cells are 5 cm, or 10 cm when the extent exceeds ``LARGE_EXTENT_M`` (geodesic fields stay fast);
+    tracks wider than ``MAX_EXTENT_M`` are refused, so one outlying position cannot make a huge scene.
     """
     xmin, xmax, ymin, ymax = tracks.extent
+    if max(xmax - xmin, ymax - ymin) > MAX_EXTENT_M:
+        raise HumaError(f"{tracks.source}: the tracks span {xmax - xmin:.0f} x {ymax - ymin:.0f} m (x {xmin:.1f} to "
+                        f"{xmax:.1f}, y {ymin:.1f} to {ymax:.1f}), more than the {MAX_EXTENT_M:g} m a replay scene "
+                        "may cover: a position far off the others?")
     resolution = RESOLUTION if max(xmax - xmin, ymax - ymin) <= LARGE_EXTENT_M else 2 * RESOLUTION
     ox = math.floor((xmin - margin) / resolution) * resolution
     oy = math.floor((ymin - margin) / resolution) * resolution
