@@ -160,3 +160,80 @@ def test_map_episode_crowd_does_not_depend_on_the_episode_files_folder(tmp_path)
             info = env.step(Action.FORWARD)[4]
         worlds.append(info["human_positions"])
     assert worlds[0].shape[0] > 0 and np.allclose(worlds[0], worlds[1])
+
+
+def test_a_map_too_small_or_not_utf8_is_one_clear_line(tmp_path):
+    with pytest.raises(InputError, match=r"m.pgm: must be at least 3x3 pixels, got 1x1"):
+        read_ros_map(_write_map(tmp_path, np.full((1, 1), 254, np.uint8)))
+    (tmp_path / "latin1.yaml").write_bytes("image: m.pgm\nresolution: 0.1 # r\xe9solution\n".encode("latin-1"))
+    with pytest.raises(InputError, match=r"latin1.yaml: is not UTF-8 text"):
+        read_ros_map(tmp_path / "latin1.yaml")
+
+
+@pytest.mark.parametrize("meta, field", [
+    ({"resolution": float("inf")}, "resolution"),
+    ({"resolution": 1e-9}, "resolution"),
+    ({"origin": [float("nan"), 0.0, 0.0]}, "origin"),
+    ({"origin": [0.0, float("inf"), 0.0]}, "origin"),
+])
+def test_non_finite_or_absurd_map_geometry_names_the_field(tmp_path, meta, field):
+    path = _write_map(tmp_path, np.full((10, 10), 254, np.uint8), **meta)
+    with pytest.raises(InputError, match=f"field '{field}'"):
+        read_ros_map(path)
+
+
+def _episode_doc(**changes):
+    from huma.sim.episodes import episode_to_json
+
+    ep = Episode("1", "procgen:home:3", (1.0, 2.0), 0.0, (4.0, -1.0), 5.5, (HumanSpec((2.0, 2.0), 1.0, ((3.0, 3.0),)),))
+    return {**episode_to_json(ep), **changes}
+
+
+def test_a_corrupted_gzip_body_and_a_nan_rotation_are_one_clear_line(tmp_path):
+    good = gzip.compress(json.dumps({"episodes": [_episode_doc()]}).encode())
+    bad = tmp_path / "bad.json.gz"
+    bad.write_bytes(good[:20] + bytes(b ^ 0x5A for b in good[20:-8]) + good[-8:])  # header intact, body garbage
+    with pytest.raises(InputError, match=r"bad.json.gz: is not a readable \(gzipped\) JSON file"):
+        read_episode_file(bad)
+    (tmp_path / "nan.json").write_text(json.dumps({"episodes": [_episode_doc(start_rotation=[0, float("nan"), 0, 1])]}))
+    with pytest.raises(InputError, match="field 'start_rotation' must be a quaternion of four finite numbers"):
+        read_episode_file(tmp_path / "nan.json")
+
+
+def test_a_human_waypoint_off_the_map_is_refused(room, crossing_episode):
+    from dataclasses import replace
+
+    from huma.sim.generate import check_episode
+
+    check_episode(room, crossing_episode)
+    person = replace(crossing_episode.humans[0], waypoints=((1.0, 3.0), (80.0, 3.0)))
+    with pytest.raises(InputError, match=r"field 'info.human_0_waypoint_2_position' must be on free floor"):
+        check_episode(room, replace(crossing_episode, humans=(person,)))
+
+
+def test_a_negative_or_zero_limit_is_refused():
+    from huma.errors import HumaError
+    from huma.sim.sets import load_episode_set
+
+    assert len(load_episode_set("smoke", limit=2)) == 2
+    for limit in (-1, 0):
+        with pytest.raises(HumaError, match=f"--limit must be >= 1, got {limit}"):
+            load_episode_set("smoke", limit=limit)
+
+
+def test_an_explicit_distance_on_a_disconnected_map_is_honoured_or_refused_with_the_reason(tmp_path, capsys):
+    from huma.cli.main import main
+    from huma.sim.episodes import read_episode_file
+
+    from huma.sim.scene import Scene
+
+    height = np.zeros((60, 300), np.float32)  # a 6 x 3 m room and a 3 x 3 m one behind 6 m of wall
+    height[[0, -1], :] = height[:, [0, -1]] = 2.6
+    height[:, 120:240] = 2.6
+    yaml_path = write_ros_map(Scene(height, 0.05, (0.0, 0.0), name="islands"), tmp_path / "islands.yaml")
+    args = ["episodes", "generate", "--map", str(yaml_path), "--num", "2", "--humans", "0"]
+    assert main([*args, "--distance", "8", "12", "--out", str(tmp_path / "far.json.gz")]) == 2
+    err = capsys.readouterr().err
+    assert "could not find a start and goal 8-12 m apart" in err and "2 separate areas" in err
+    assert main([*args, "--distance", "2", "4", "--out", str(tmp_path / "near.json.gz")]) == 0
+    assert all(2 <= e.geodesic_distance <= 4 for e in read_episode_file(tmp_path / "near.json.gz"))

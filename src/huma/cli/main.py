@@ -186,10 +186,11 @@ def cmd_generate(args) -> int:
 
     if args.num < 1:
         raise HumaError(f"--num must be >= 1, got {args.num}")
-    lo, hi = args.distance
+    lo, hi = args.distance or GeneratorConfig.distance_range
     if not 0 < lo < hi:
         raise HumaError(f"--distance needs 0 < MIN < MAX, got {lo} {hi}")
-    cfg = GeneratorConfig(distance_range=(lo, hi), human_count=args.humans)
+    cfg = GeneratorConfig(distance_range=(lo, hi), human_count=args.humans,
+                          shrink_small_scenes=args.distance is None or not args.map)
     out = Path(args.out)
     if args.crowd == "replay":
         from huma.sim.crowd.replay import generate_replay_episodes
@@ -298,8 +299,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--num", type=int, required=True)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--humans", type=int, default=None, help="fixed human count (default: from the free area)")
-    p.add_argument("--distance", type=float, nargs=2, default=(4.0, 15.0), metavar=("MIN", "MAX"),
-                   help="geodesic start-goal distance range in metres")
+    p.add_argument("--distance", type=float, nargs=2, default=None, metavar=("MIN", "MAX"),
+                   help="geodesic start-goal distance range in metres (default 4 15); on a layout too small for "
+                        "it, 20-80 %% of the layout's longest distance is used, except that an explicit range with "
+                        "--map is honoured or refused with the reason")
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_generate)
     from huma.cli.pedestrians import add_import_habitat

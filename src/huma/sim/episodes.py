@@ -19,6 +19,7 @@ import gzip
 import json
 import math
 import os
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -132,8 +133,9 @@ def episode_from_json(d: dict, source: str, quaternion_order: str = "xyzw") -> E
         raise InputError(src, "scene_id", "a non-empty string", scene_id)
     start = _point(d.get("start_position"), src, "start_position")
     rot = d.get("start_rotation")
-    if not isinstance(rot, (list, tuple)) or len(rot) != 4 or not all(isinstance(v, (int, float)) for v in rot):
-        raise InputError(src, "start_rotation", "a quaternion of four numbers", rot)
+    if (not isinstance(rot, (list, tuple)) or len(rot) != 4
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in rot)):
+        raise InputError(src, "start_rotation", "a quaternion of four finite numbers", rot)
     goals = d.get("goals")
     if not isinstance(goals, list) or not goals or not isinstance(goals[0], dict):
         raise InputError(src, "goals", "a non-empty list of {position: [x, y, z]}", goals)
@@ -157,7 +159,7 @@ def episode_from_json(d: dict, source: str, quaternion_order: str = "xyzw") -> E
         h_start = _point(info[key0], src, f"info.{key0}")
         yaw_key = f"human_{i}_waypoint_0_rotation"
         h_yaw = info.get(yaw_key, 0.0)
-        if not isinstance(h_yaw, (int, float)) or isinstance(h_yaw, bool):
+        if not isinstance(h_yaw, (int, float)) or isinstance(h_yaw, bool) or not math.isfinite(h_yaw):
             raise InputError(src, f"info.{yaw_key}", "a yaw angle in radians", h_yaw)
         wps = []
         k = 1
@@ -209,7 +211,7 @@ def read_episode_file(path: str | Path) -> list[Episode]:
             data = json.loads(path.read_text())
     except FileNotFoundError:
         raise InputError(source, None, "does not exist") from None
-    except (OSError, EOFError, UnicodeDecodeError):
+    except (OSError, EOFError, UnicodeDecodeError, zlib.error):
         raise InputError(source, None, "is not a readable (gzipped) JSON file") from None
     except json.JSONDecodeError as exc:
         raise InputError(source, None, f"is not valid JSON (line {exc.lineno})") from None

@@ -42,6 +42,9 @@ class GeneratorConfig:
     cross_probability: float = 0.5
     final_clearance: float = 1.0
     max_tries: int = 200
+    shrink_small_scenes: bool = True
+    """On a scene too small for ``distance_range`` (its longest distance from the start is below
+    the top), draw from 20-80 % of that distance instead; False honours the range or fails saying why."""
 
 
 def _pt(xy) -> tuple[float, float]:
@@ -77,6 +80,7 @@ class EpisodeGenerator:
     def _start_goal(self, rng):
         s = self.scene
         lo, hi = self.config.distance_range
+        longest = 0.0
         for _ in range(self.config.max_tries):
             start = self._cell_point(self.nav_cells, rng)
             field = s.geodesic_field(start)
@@ -84,14 +88,22 @@ class EpisodeGenerator:
             if len(finite) < 10:
                 continue
             top = float(finite.max())
-            lo_e, hi_e = (lo, hi) if top > hi else (0.2 * top, 0.8 * top)
+            longest = max(longest, top)
+            small = top <= hi and self.config.shrink_small_scenes
+            lo_e, hi_e = (0.2 * top, 0.8 * top) if small else (lo, hi)
             ok = np.argwhere(s.navigable & (field >= lo_e) & (field <= hi_e))
             if len(ok) == 0:
                 continue
             i, j = ok[rng.integers(len(ok))]
             goal = s.cell_to_world(i, j)
             return start, goal, float(field[i, j])
-        raise HumaError(f"{s.name}: could not find a start and goal {lo}-{hi} m apart after {self.config.max_tries} tries")
+        why = f"the longest geodesic distance found on its navigable area is {longest:.1f} m"
+        islands = s.island_count()
+        if islands > 1:
+            why += (f"; the map has {islands} separate areas and only the largest is navigable (Habitat's navmesh "
+                    "rule), so join them in the map or ask for shorter distances")
+        raise HumaError(f"{s.name}: could not find a start and goal {lo:g}-{hi:g} m apart after "
+                        f"{self.config.max_tries} tries: {why}")
 
     def _island(self, xy) -> int:
         i, j = self.scene.world_to_cell(xy)
@@ -206,3 +218,6 @@ def check_episode(scene: Scene, episode: Episode, source: str = "episode") -> No
     for i, h in enumerate(episode.humans):
         if not scene.is_navigable(h.start, scene.free):
             raise InputError(src, f"info.human_{i}_waypoint_0_position", "on free floor", h.start)
+        for k, wp in enumerate(h.waypoints, start=1):  # off the floor, the person would stand still for good
+            if not scene.is_navigable(wp, scene.free):
+                raise InputError(src, f"info.human_{i}_waypoint_{k}_position", f"on free floor of {scene.name}", wp)

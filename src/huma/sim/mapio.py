@@ -12,6 +12,7 @@ ignored with a warning, as most of the ROS navigation stack does.
 
 from __future__ import annotations
 
+import math
 import warnings
 from pathlib import Path
 
@@ -20,21 +21,28 @@ import yaml
 from PIL import Image, UnidentifiedImageError
 
 from huma.errors import InputError
+from huma.sim.scene import MIN_GRID_CELLS as MIN_MAP_CELLS
 from huma.sim.scene import WALL_HEIGHT, Scene
 
 FREE_PIXEL, OCCUPIED_PIXEL, UNKNOWN_PIXEL = 254, 0, 205
 
 
-def _number(meta: dict, key: str, source: str, default=None, positive=False) -> float:
+MIN_RESOLUTION_M, MAX_RESOLUTION_M = 0.001, 10.0
+"""Cell sizes a map may have: finer than a millimetre or coarser than 10 m is a wrong YAML."""
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _number(meta: dict, key: str, source: str, default=None) -> float:
     if key not in meta:
         if default is None:
             raise InputError(source, key, "present (a number)")
         return default
     value = meta[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(source, key, "a number", value)
-    if positive and not value > 0:
-        raise InputError(source, key, "a positive number", value)
+    if not _is_number(value):
+        raise InputError(source, key, "a finite number", value)
     return float(value)
 
 
@@ -43,9 +51,11 @@ def read_ros_map(yaml_path: str | Path, wall_height: float = WALL_HEIGHT) -> Sce
     yaml_path = Path(yaml_path)
     source = str(yaml_path)
     try:
-        meta = yaml.safe_load(yaml_path.read_text())
+        meta = yaml.safe_load(yaml_path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(source, None, "does not exist") from None
+    except UnicodeDecodeError:
+        raise InputError(source, None, "is not UTF-8 text (a map YAML file)") from None
     except yaml.YAMLError as exc:
         line = getattr(getattr(exc, "problem_mark", None), "line", None)
         where = f" (line {line + 1})" if line is not None else ""
@@ -54,14 +64,13 @@ def read_ros_map(yaml_path: str | Path, wall_height: float = WALL_HEIGHT) -> Sce
         raise InputError(source, None, "must be a YAML mapping with 'image', 'resolution' and 'origin'")
     if not isinstance(meta.get("image"), str) or not meta["image"]:
         raise InputError(source, "image", "a path to a PGM or PNG file", meta.get("image"))
-    resolution = _number(meta, "resolution", source, positive=True)
+    resolution = _number(meta, "resolution", source)
+    if not MIN_RESOLUTION_M <= resolution <= MAX_RESOLUTION_M:
+        raise InputError(source, "resolution", f"a cell size between {MIN_RESOLUTION_M} and {MAX_RESOLUTION_M} m",
+                         meta["resolution"])
     origin = meta.get("origin")
-    if (
-        not isinstance(origin, (list, tuple))
-        or len(origin) != 3
-        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in origin)
-    ):
-        raise InputError(source, "origin", "a list [x, y, yaw] of three numbers", origin)
+    if not isinstance(origin, (list, tuple)) or len(origin) != 3 or not all(map(_is_number, origin)):
+        raise InputError(source, "origin", "a list [x, y, yaw] of three finite numbers", origin)
     if abs(float(origin[2])) > 1e-9:
         warnings.warn(f"{source}: origin yaw {origin[2]} is ignored (map assumed axis-aligned)", stacklevel=2)
     negate = meta.get("negate", 0)
@@ -96,6 +105,9 @@ def read_ros_map(yaml_path: str | Path, wall_height: float = WALL_HEIGHT) -> Sce
             value = pixels.astype(np.float64).mean(axis=2)
     else:
         value = pixels.astype(np.float64)
+    if min(value.shape) < MIN_MAP_CELLS:
+        raise InputError(str(image_path), None, f"must be at least {MIN_MAP_CELLS}x{MIN_MAP_CELLS} pixels, got "
+                                                 f"{value.shape[1]}x{value.shape[0]}")
     if value.max() > 255:  # 16-bit images: scale to 8 bits as map_server does for PNGs
         value = value / 257.0
 

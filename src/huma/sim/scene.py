@@ -19,6 +19,7 @@ from huma.sim import geodesic
 ROBOT_RADIUS = 0.25
 HUMAN_RADIUS = 0.3
 WALL_HEIGHT = 2.6
+MIN_GRID_CELLS = 3
 
 
 @dataclass(eq=False)
@@ -40,8 +41,9 @@ class Scene:
 
     def __post_init__(self) -> None:
         self.height = np.ascontiguousarray(self.height, dtype=np.float32)
-        if self.height.ndim != 2 or min(self.height.shape) < 3:
-            raise ValueError(f"{self.name}: height grid must be 2-D and at least 3x3, got {self.height.shape}")
+        if self.height.ndim != 2 or min(self.height.shape) < MIN_GRID_CELLS:
+            raise ValueError(f"{self.name}: height grid must be 2-D and at least {MIN_GRID_CELLS}x{MIN_GRID_CELLS}, "
+                             f"got {self.height.shape}")
         if not self.resolution > 0:
             raise ValueError(f"{self.name}: resolution must be positive, got {self.resolution}")
         self.origin = (float(self.origin[0]), float(self.origin[1]))
@@ -78,11 +80,18 @@ class Scene:
         """Free cells whose centre is at least ``radius`` from any obstacle cell, largest island."""
         key = ("clearance", round(radius, 4))
         if key not in self._fields:
-            dist = ndimage.distance_transform_edt(self.free) * self.resolution
-            # distance from a cell centre to the nearest obstacle cell's edge is about dist - res/2
-            ok = (dist - 0.5 * self.resolution) >= radius - 1e-6
-            self._fields[key] = largest_component(ok)
+            self._fields[key] = largest_component(self._clear_of_obstacles(radius))
         return self._fields[key]
+
+    def _clear_of_obstacles(self, radius: float) -> np.ndarray:
+        """Free cells whose centre is at least ``radius`` from any obstacle cell, on every island."""
+        dist = ndimage.distance_transform_edt(self.free) * self.resolution
+        # distance from a cell centre to the nearest obstacle cell's edge is about dist - res/2
+        return (dist - 0.5 * self.resolution) >= radius - 1e-6
+
+    def island_count(self) -> int:
+        """How many separate areas the robot could stand on; only the largest is navigable."""
+        return int(ndimage.label(self._clear_of_obstacles(self.robot_radius), structure=np.ones((3, 3), bool))[1])
 
     @property
     def navigable(self) -> np.ndarray:

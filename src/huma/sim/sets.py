@@ -43,8 +43,11 @@ def builtin_path(name: str) -> Path:
 def load_episode_set(name_or_path: str, humans: int | None = None, limit: int | None = None) -> list[Episode]:
     """Episodes of a built-in set (by name) or of a PointNav-v1 file (by path).
 
-    ``humans`` sets the number of people per episode (``--humans K``; 0 removes them).
+    ``humans`` sets the number of people per episode (``--humans K``; 0 removes them);
+    ``limit`` keeps the first N (N >= 1).
     """
+    if limit is not None and limit < 1:
+        raise HumaError(f"--limit must be >= 1, got {limit}")
     if name_or_path in BUILTIN_SETS:
         path = builtin_path(name_or_path)
         if not path.exists():
