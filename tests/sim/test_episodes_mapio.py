@@ -207,7 +207,7 @@ def test_a_human_waypoint_off_the_map_is_refused(room, crossing_episode):
 
     check_episode(room, crossing_episode)
     person = replace(crossing_episode.humans[0], waypoints=((1.0, 3.0), (80.0, 3.0)))
-    with pytest.raises(InputError, match=r"field 'info.human_0_waypoint_2_position' must be on free floor"):
+    with pytest.raises(InputError, match=r"field 'info.human_0_waypoint_2_position' must be inside the map"):
         check_episode(room, replace(crossing_episode, humans=(person,)))
 
 

@@ -131,7 +131,9 @@ def test_import_synthetic_split(dataset, tmp_path):
     out = tmp_path / "imported.json.gz"
     report = import_habitat(split, root / "scene_datasets", out)
     skipped = dict(report.skipped)
-    assert set(skipped) == {"abcDEFghi12/no-goal", "missing/lost-scene", "abcDEFghi12/far-off"}
+    assert set(skipped) == {"abcDEFghi12/no-goal", "missing/lost-scene", "abcDEFghi12/far-off",
+                            "abcDEFghi12/human-off"}  # its person would stand still outside the house
+    assert "human_0_waypoint_1_position' must be inside the map" in skipped["abcDEFghi12/human-off"]
     assert "goals" in skipped["abcDEFghi12/no-goal"] and "not found" in skipped["missing/lost-scene"]
     assert "start_position outside the scene" in skipped["abcDEFghi12/far-off"]
     assert ("abcDEFghi12/human-off", "human_0_waypoint_1") in report.human_off
@@ -141,7 +143,7 @@ def test_import_synthetic_split(dataset, tmp_path):
     assert orders["abcDEFghi12.json.gz"] == "xyzw" and orders["twoFLOORS99.json.gz"] == "wxyz"
 
     loaded = {e.episode_id: e for e in read_episode_file(out)}
-    assert len(loaded) == len(house_eps) + 2 + len(upper)
+    assert len(loaded) == len(house_eps) + 1 + len(upper)
     for d in house_eps:
         ep = loaded[f"abcDEFghi12/{d['episode_id']}"]
         want = episode_from_json(d, "x")
@@ -192,7 +194,7 @@ def test_import_habitat_command(dataset, tmp_path, capsys):
                               "--out", str(out)])
     assert args.func(args) == 0
     text = capsys.readouterr().out
-    assert "skipped 3" in text and "start_rotation order wxyz" in text and "moved onto the grid: 1" in text
+    assert "skipped 4" in text and "start_rotation order wxyz" in text and "moved onto the grid: 1" in text
     report = json.loads((tmp_path / "val_import_report.json").read_text())
     assert "abcDEFghi12/far-off" in [eid for eid, _ in report["skipped"]]
     assert len(read_episode_file(out)) == len(report["imported"])

@@ -218,6 +218,6 @@ def check_episode(scene: Scene, episode: Episode, source: str = "episode") -> No
     for i, h in enumerate(episode.humans):
         if not scene.is_navigable(h.start, scene.free):
             raise InputError(src, f"info.human_{i}_waypoint_0_position", "on free floor", h.start)
-        for k, wp in enumerate(h.waypoints, start=1):  # off the floor, the person would stand still for good
-            if not scene.is_navigable(wp, scene.free):
-                raise InputError(src, f"info.human_{i}_waypoint_{k}_position", f"on free floor of {scene.name}", wp)
+        for k, wp in enumerate(h.waypoints, start=1):  # off the map, the person would stand still for good
+            if not scene.contains(wp):
+                raise InputError(src, f"info.human_{i}_waypoint_{k}_position", f"inside the map of {scene.name}", wp)

@@ -60,6 +60,11 @@ class Scene:
         ox, oy = self.origin
         return ox, ox + cols * self.resolution, oy, oy + rows * self.resolution
 
+    def contains(self, xy) -> bool:
+        """Whether ``xy`` lies on the grid (inside the map's extent; NaN never does)."""
+        xmin, xmax, ymin, ymax = self.extent
+        return bool(xmin <= xy[0] < xmax and ymin <= xy[1] < ymax)
+
     def world_to_cell(self, xy) -> tuple[int, int]:
         return (
             int(np.floor((xy[1] - self.origin[1]) / self.resolution)),
