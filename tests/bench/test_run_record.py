@@ -115,3 +115,14 @@ def test_shards_with_other_settings_do_not_merge(room_set, tmp_path):
                  progress=False)
     with pytest.raises(HumaError, match="the shards were run with different settings"):
         merge_results([tmp_path / "a", tmp_path / "b"], tmp_path / "joined")
+
+
+def test_a_bench_folder_from_before_records_is_adopted_whatever_the_label(room_set, tmp_path):
+    from huma.sim.sets import load_episode_set
+
+    episodes, out = load_episode_set(str(room_set[1]))[:1], tmp_path / "bench-run"
+    evaluate(PolicySpec("astar", label="astar"), episodes, WorldConfig(max_steps=20), out, progress=False)
+    (out / "run.json").unlink()
+    rows = evaluate(PolicySpec("astar", label="the same recipe, another table's label"), episodes,
+                    WorldConfig(max_steps=20), out, progress=False)
+    assert [r["method"] for r in rows] == ["astar"] and (out / "run.json").exists()

@@ -153,12 +153,21 @@ def evaluate(
             (out_dir / run_record.RECORD_FILE).unlink(missing_ok=True)
         drop_torn_tail(path)
         old = read_rows(path)
-        run_record.claim(out_dir, record, bool(old), lambda: all(r.get("method") == spec.display for r in old))
+        run_record.claim(out_dir, record, bool(old), lambda: _could_be_from(spec, old))
         rows = _run(spec, episodes, config, path, {r["episode_id"] for r in old}, workers, seed, shard, progress,
                     extra_fields)
     i, n = shard
     wanted = {episodes[k].episode_id for k in range(len(episodes)) if k % n == i}
     return first_per_episode(r for r in rows if r["episode_id"] in wanted)
+
+
+def _could_be_from(spec: PolicySpec, rows: list[dict]) -> bool:
+    """Whether rows without a record may be ``spec``'s.
+
+    An unlabelled run's rows carry its policy name; a labelled one (``huma bench``) lives in a
+    folder named by the hash of its recipe, whatever its label.
+    """
+    return spec.label is not None or all(r.get("method") == spec.name for r in rows)
 
 
 def first_per_episode(rows) -> list[dict]:
