@@ -1,5 +1,6 @@
 import base64
 import json
+import socket
 import threading
 import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -133,3 +134,193 @@ def test_unreachable_server_and_bad_url():
         reasoner(f"http://127.0.0.1:{port}/v1", retries=0).reason(OBS)
     with pytest.raises(ReasonerError, match="base_url"):
         reasoner("127.0.0.1:8000")
+
+
+PLAN_REPLY = json.dumps({"choices": [{"message": {"content": "[STOP] [STOP] [STOP]"}}]}).encode()
+
+
+class ScriptedServer:
+    """A raw HTTP server on 127.0.0.1: reads one request, then sends ``answer(conn)``; stops by itself."""
+
+    def __init__(self, answer, lifetime_s=8.0):
+        self.answer, self.requests, self.sent, self.answered = answer, [], 0, threading.Event()
+        self.sock = socket.create_server(("127.0.0.1", 0))
+        self.sock.settimeout(lifetime_s)
+        self.port = self.sock.getsockname()[1]
+        self.url = f"http://127.0.0.1:{self.port}/v1"
+        self.end = time.monotonic() + lifetime_s
+        self.thread = threading.Thread(target=self._serve, daemon=True)
+        self.thread.start()
+
+    def _serve(self):
+        while time.monotonic() < self.end:
+            try:
+                conn, _ = self.sock.accept()
+            except OSError:
+                return
+            with conn:
+                conn.settimeout(max(self.end - time.monotonic(), 0.1))
+                try:
+                    self.requests.append(self._read_request(conn))
+                    self.answer(self, conn)
+                except OSError:  # the client gave up, or the lifetime is over
+                    pass
+                self.answered.set()
+
+    @staticmethod
+    def _read_request(conn):
+        data = b""
+        while b"\r\n\r\n" not in data:
+            data += conn.recv(65536)
+        head, body = data.split(b"\r\n\r\n", 1)
+        headers = dict(line.split(": ", 1) for line in head.decode().split("\r\n")[1:])
+        while len(body) < int(headers.get("Content-Length", 0)):
+            body += conn.recv(65536)
+        return headers
+
+    def drip(self, conn, data, every_s=0.3):
+        for byte in data:
+            if time.monotonic() > self.end:
+                return
+            conn.sendall(bytes([byte]))
+            self.sent += 1
+            time.sleep(every_s)
+
+    def close(self):
+        self.end = 0.0
+        self.sock.shutdown(socket.SHUT_RDWR)  # wakes the accept
+        self.thread.join(timeout=10)
+        self.sock.close()
+
+
+def ok_head(length=None):
+    head = "HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nConnection: close\r\n"
+    if length is not None:
+        head += f"Content-Length: {length}\r\n"
+    return (head + "\r\n").encode()
+
+
+@pytest.mark.parametrize("where", ["headers", "body"])
+def test_a_dripping_server_cannot_hold_a_call_past_its_deadline(where):
+    def answer(server, conn):
+        if where == "headers":
+            server.drip(conn, ok_head(len(PLAN_REPLY)) + PLAN_REPLY)
+        else:
+            conn.sendall(ok_head(len(PLAN_REPLY)))
+            server.drip(conn, PLAN_REPLY)
+
+    server = ScriptedServer(answer)
+    try:
+        start = time.monotonic()
+        with pytest.raises(ReasonerError, match="no complete answer within the 1 s deadline"):
+            reasoner(server.url, timeout_s=5.0, deadline_s=1.0, retries=2).reason(OBS)
+        assert time.monotonic() - start < 2.0
+        assert len(server.requests) == 1  # the deadline covers the retries too
+    finally:
+        server.close()
+
+
+def test_a_tls_handshake_that_never_ends_cannot_hold_a_call_past_its_deadline():
+    with socket.create_server(("127.0.0.1", 0)) as silent:  # the kernel accepts; nobody ever answers
+        start = time.monotonic()
+        with pytest.raises(ReasonerError, match="no complete answer within the 1 s deadline"):
+            reasoner(f"https://127.0.0.1:{silent.getsockname()[1]}/v1", timeout_s=5.0, deadline_s=1.0).reason(OBS)
+        assert time.monotonic() - start < 2.0
+
+
+@pytest.mark.parametrize("declared", [True, False])
+def test_an_oversized_answer_is_refused_without_reading_it_all(declared):
+    size = 30_000_000
+    reply = PLAN_REPLY[:-1] + b" " * (size - len(PLAN_REPLY)) + b"}"
+
+    def answer(server, conn):
+        conn.sendall(ok_head(size if declared else None))
+        for k in range(0, size, 1 << 16):
+            conn.sendall(reply[k:k + (1 << 16)])
+            server.sent = k + (1 << 16)
+
+    server = ScriptedServer(answer)
+    try:
+        with pytest.raises(ReasonerError, match="over the 1048576-byte cap"):
+            reasoner(server.url, timeout_s=5.0, retries=0).reason(OBS)
+        assert server.answered.wait(timeout=10)
+        assert server.sent < size // 2  # the client hung up long before the end
+    finally:
+        server.close()
+
+
+def test_a_redirect_is_refused_and_the_key_stays_home(server, monkeypatch):
+    monkeypatch.setenv("HUMA_TEST_KEY", "sk-secret-123")
+    elsewhere = []
+
+    class Elsewhere(BaseHTTPRequestHandler):
+        """Another port: answers every method with a plan and records what it was sent."""
+
+        def log_message(self, *args):
+            pass
+
+        def do_GET(self):
+            elsewhere.append(dict(self.headers))
+            self.send_response(200)
+            self.send_header("Content-Length", str(len(PLAN_REPLY)))
+            self.end_headers()
+            self.wfile.write(PLAN_REPLY)
+
+        do_POST = do_GET
+
+    other = ThreadingHTTPServer(("127.0.0.1", 0), Elsewhere)
+    threading.Thread(target=other.serve_forever, daemon=True).start()
+    target = f"http://127.0.0.1:{other.server_address[1]}/v1/chat/completions"
+
+    def answer(scripted, conn):
+        conn.sendall(f"HTTP/1.1 302 Found\r\nLocation: {target}\r\nContent-Length: 0\r\n\r\n".encode())
+
+    redirecting = ScriptedServer(answer)
+    try:
+        with pytest.raises(ReasonerError, match="HTTP 302.*redirects are not followed"):
+            reasoner(redirecting.url, api_key_env="HUMA_TEST_KEY").reason(OBS)
+        assert redirecting.requests[0]["Authorization"] == "Bearer sk-secret-123"
+        assert elsewhere == []  # neither the key nor the request went to the other server
+    finally:
+        redirecting.close()
+        other.shutdown()
+        other.server_close()
+
+
+def test_url_credentials_are_refused_and_never_shown():
+    from huma.reasoning.backends.bounded_http import redact_credentials
+
+    assert redact_credentials("--base-url https://ann:pw@example.org:8000/v1 x") == "--base-url https://***@example.org:8000/v1 x"
+    for url in ("ftp://ann:pw@127.0.0.1/v1", "http://ann:pw@127.0.0.1:9/v1"):
+        with pytest.raises(ReasonerError) as err:  # before any request: the host would be looked up with "ann:pw@"
+            reasoner(url)
+        assert "pw" not in str(err.value) and "***@127.0.0.1" in str(err.value)
+
+
+def test_a_missed_deadline_is_a_counted_fallback_of_the_hybrid():
+    from huma.actions import Action
+    from huma.hybrid.controller import HumaConfig, HumaPolicy
+
+    class Forward:
+        name = "forward"
+
+        def reset(self, env_info):
+            pass
+
+        def act(self, obs, info):
+            return Action.FORWARD
+
+    server = ScriptedServer(lambda s, conn: s.drip(conn, ok_head(len(PLAN_REPLY)) + PLAN_REPLY))
+    try:
+        policy = HumaPolicy(Forward(), reasoner(server.url, timeout_s=5.0, deadline_s=1.0), HumaConfig())
+        policy.reset({})
+        close = {**OBS, "closest_human": np.array([0.3], np.float32)}
+        start = time.monotonic()
+        actions = [policy.act(close, {}) for _ in range(3)]
+        assert time.monotonic() - start < 2.0
+    finally:
+        server.close()
+    stats = policy.episode_stats()
+    assert actions == [Action.FORWARD] * 3  # the RL policy kept driving
+    assert stats["vlm_calls"] == 1 and stats["vlm_fallbacks"] == 1
+    assert "deadline" in stats["vlm_errors"][0]
