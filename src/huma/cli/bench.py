@@ -61,6 +61,8 @@ def register(subparsers) -> None:
     p.add_argument("--model", default=None)
     p.add_argument("--adapter", default=None)
     p.add_argument("--base-url", default=None)
+    p.add_argument("--reasoner-deadline", type=float, default=None, metavar="SECONDS",
+                   help="openai reasoner: wall-clock limit of one call (default 30); a miss is a fallback")
     p.add_argument("--tables", default=None, help=f"comma-separated subset of {','.join(TABLE_NAMES)}")
     p.add_argument("--vlm-episodes", type=int, default=None, help="episodes per set for shipped-reasoner rows (50)")
     p.add_argument("--ablation-episodes", type=int, default=None, help="episodes for ablations (150)")
@@ -141,7 +143,7 @@ def settings_from_args(args, out: Path) -> BenchSettings:
     reasoner = None
     if args.reasoner != "none":
         reasoner = {"reasoner": args.reasoner}
-        for key in ("model", "adapter", "base_url"):
+        for key in ("model", "adapter", "base_url", "reasoner_deadline"):
             if getattr(args, key) is not None:
                 reasoner[key] = getattr(args, key)
     def pick(given, full, q):

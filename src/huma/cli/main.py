@@ -71,6 +71,9 @@ def add_policy_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", default=None, help="reasoner model directory or served model name")
     p.add_argument("--adapter", default=None, help="PEFT LoRA adapter directory")
     p.add_argument("--base-url", default=None, help="OpenAI-compatible server URL")
+    p.add_argument("--reasoner-deadline", type=float, default=None, metavar="SECONDS",
+                   help="openai reasoner: wall-clock limit of one call, retries included (default 30); "
+                        "a miss is a fallback")
     p.add_argument("--timing", default=None, help="huma: freeze | pause | realistic")
     p.add_argument("--latency", default=None, help="huma: measured | fixed:SECONDS | default")
     p.add_argument("--theta", type=float, default=None, help="huma: PSC_W switch threshold")
@@ -105,7 +108,7 @@ def policy_spec_from_args(args):
             kw["escape_stuck"] = args.escape_stuck
     if args.policy in ("huma", "vlm"):
         for key in ("checkpoint", "reasoner", "model", "adapter", "base_url", "timing", "latency", "theta",
-                    "window", "plan_length", "modality", "stuck_turns", "stuck_steps"):
+                    "window", "plan_length", "modality", "stuck_turns", "stuck_steps", "reasoner_deadline"):
             v = getattr(args, key)
             if v is not None:
                 kw[key] = v

@@ -260,7 +260,7 @@ HUMA_KEYS = (
     "plan_length", "modality", "deterministic",
     # settings beyond the CLI flags (the benchmark's ablations)
     "fast_policy", "trigger", "trigger_radius", "radius", "comparison", "recover_steps", "unsafe_clearance",
-    "timeout", "stuck_turns", "stuck_steps",
+    "timeout", "stuck_turns", "stuck_steps", "reasoner_deadline",
 )
 
 
@@ -318,5 +318,5 @@ def make_huma_policy(**kw) -> HumaPolicy:
     if fast_name == "rl":
         fast_kw["escape_stuck"] = False  # the hybrid's stuck trigger asks the reasoner instead
     reasoner = make_reasoner(reasoner_name, kw.get("model"), kw.get("adapter"), kw.get("base_url"), plan_length,
-                             kw.get("modality"), policy="huma")
+                             kw.get("modality"), policy="huma", deadline_s=kw.get("reasoner_deadline"))
     return HumaPolicy(make_policy(fast_name, **fast_kw), reasoner, config)

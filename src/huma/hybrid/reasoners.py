@@ -6,7 +6,8 @@
   (``huma.reasoning.backends.teacher_backend``): the oracle that bounds what a perfect VLM could
   add (it reads ``info["world"]``);
 * ``transformers`` — a local Qwen3-VL directory (``--model DIR [--adapter DIR]``);
-* ``openai`` — any OpenAI-compatible server (``--base-url URL --model NAME``);
+* ``openai`` — any OpenAI-compatible server (``--base-url URL --model NAME``), each call within
+  a wall-clock deadline (``--reasoner-deadline SECONDS``, default 30);
 * ``shipped`` — the small reasoner that ships with huma (``huma/assets/reasoner``), run through
   the transformers backend.
 """
@@ -60,11 +61,15 @@ def make_reasoner(
     plan_length: int = 8,
     modality: str | None = None,
     policy: str = "vlm",
+    deadline_s: float | None = None,
 ) -> Reasoner:
     """Build a reasoner by name (``shipped``: the one shipped for ``policy``); a missing model or
-    server address is a one-line ``HumaError``."""
+    server address is a one-line ``HumaError``. ``deadline_s`` bounds each call of a served
+    (``openai``) reasoner; None keeps the backend's default."""
     if name not in REASONER_NAMES:
         raise HumaError(f"--reasoner must be one of {', '.join(REASONER_NAMES)}, got {name!r}")
+    if deadline_s is not None and name != "openai":
+        raise HumaError(f"--reasoner-deadline applies to --reasoner openai; {name} runs in-process and is not cut short")
     if plan_length < 1:
         raise HumaError(f"--plan-length must be >= 1, got {plan_length}")
     config = ReasonerConfig(n_actions=plan_length, fuse=FuseConfig(modality=parse_modality(modality)))
@@ -78,7 +83,8 @@ def make_reasoner(
 
             if not base_url or not model:
                 raise HumaError("--reasoner openai needs --base-url URL and --model NAME")
-            return OpenAIReasoner(OpenAIConfig(base_url=base_url, model=model), config)
+            deadline = {} if deadline_s is None else {"deadline_s": float(deadline_s)}
+            return OpenAIReasoner(OpenAIConfig(base_url=base_url, model=model, **deadline), config)
         from huma.reasoning.backends.transformers_backend import TransformersConfig, TransformersReasoner
 
         if name == "shipped":

@@ -29,7 +29,8 @@ class HoldPolicy:
         return Action.PAUSE
 
 
-VLM_KEYS = ("reasoner", "model", "adapter", "base_url", "timing", "latency", "plan_length", "modality", "timeout")
+VLM_KEYS = ("reasoner", "model", "adapter", "base_url", "timing", "latency", "plan_length", "modality", "timeout",
+            "reasoner_deadline")
 HUMA_ONLY_KEYS = ("checkpoint", "theta", "window", "deterministic", "stuck_turns", "stuck_steps")
 
 
@@ -56,5 +57,5 @@ def make_vlm_policy(**kw):
         stuck_steps=None,
     )
     reasoner = make_reasoner(name, kw.get("model"), kw.get("adapter"), kw.get("base_url"), plan_length,
-                             kw.get("modality"))
+                             kw.get("modality"), deadline_s=kw.get("reasoner_deadline"))
     return HumaPolicy(HoldPolicy(), reasoner, config, trigger=EveryStepTrigger(), name="vlm")
