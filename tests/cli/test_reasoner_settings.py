@@ -1,8 +1,10 @@
-"""The served reasoner's settings on the command line."""
+"""The served reasoner's settings on the command line: its deadline, and no URL credentials in what is written."""
 
 import pytest
 
-from huma.cli.bench import settings_from_args
+from huma.bench.paper import Run
+from huma.bench.runner import PolicySpec
+from huma.cli.bench import command_line, settings_from_args
 from huma.cli.main import build_parser, policy_spec_from_args
 from huma.errors import HumaError
 
@@ -33,3 +35,14 @@ def test_reasoner_deadline_reaches_the_served_reasoner_from_eval_bench_and_ros_r
         policy_spec_from_args(parse("eval", "--out", "unused", "--policy", "vlm", "--reasoner", "teacher",
                                     "--reasoner-deadline", "2")).build()
 
+
+def test_bench_writes_no_url_credentials():
+    argv = ["bench", "--reasoner", "openai", "--base-url", "https://ann:pw@example.org/v1", "--model", "m"]
+    assert command_line(argv) == "huma bench --reasoner openai --base-url https://***@example.org/v1 --model m"
+
+    def run(url):
+        return Run(PolicySpec("vlm", {"reasoner": "openai", "base_url": url, "model": "m"}), "val")
+
+    # the run folder's name is a digest of the recipe: the password is not in it
+    assert run("https://ann:pw@example.org/v1").key == run("https://ann:other@example.org/v1").key
+    assert run("https://ann:pw@example.org/v1").key != run("https://example.org/v1").key

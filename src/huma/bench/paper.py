@@ -32,6 +32,7 @@ from pathlib import Path
 from huma.bench.runner import PolicySpec
 from huma.hybrid.switch import SwitchConfig
 from huma.hybrid.timing import PAPER_LATENCY_S
+from huma.reasoning.backends.bounded_http import redact_credentials
 from huma.reasoning.fuse import Modality
 
 METRICS = ("SR", "SPL", "PSC", "H-Coll")
@@ -60,6 +61,7 @@ class Run:
         The recipe includes digests of the weights the run loads (``weights_digests``), so a
         retrained checkpoint or reasoner never reuses the old weights' episodes, and for the
         hybrid and the RL policy their default settings, so a changed default rule never does either.
+        A server URL's ``user:password@`` is left out.
         """
         recipe = {"policy": self.spec.name, "kwargs": self.spec.kwargs, "limit": self.limit, "world": list(self.world)}
         weights = weights_digests(self.spec)
@@ -74,7 +76,7 @@ class Run:
             from huma.policies.stuck import StuckConfig
 
             recipe["defaults"] = {"escape": asdict(StuckConfig()), "escape_steps": ESCAPE_STEPS}
-        recipe = json.dumps(recipe, sort_keys=True, default=str)
+        recipe = redact_credentials(json.dumps(recipe, sort_keys=True, default=str))
         return f"{self.set_name}/{self.spec.name}-{hashlib.sha1(recipe.encode()).hexdigest()[:10]}"
 
 

@@ -301,6 +301,13 @@ def write_outputs(tables: list[Table], s: BenchSettings, cells: dict, out: Path,
     return text
 
 
+def command_line(argv: list[str]) -> str:
+    """The command for RESULTS.md, with any URL's ``user:password@`` redacted."""
+    from huma.reasoning.backends.bounded_http import redact_credentials
+
+    return redact_credentials("huma " + " ".join(shlex.quote(a) for a in argv)) if argv else "huma bench"
+
+
 def cmd_bench(args) -> int:
     from huma.cli.main import world_config_from_args
 
@@ -326,6 +333,6 @@ def cmd_bench(args) -> int:
         print(f"shard {args.shard} done in {(time.perf_counter() - started) / 60:.1f} min; "
               f"join the shards with: huma bench --merge SHARD_DIRS... --out {out} (same flags)")
         return 0
-    command = "huma " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else "huma bench"
-    print(write_outputs(tables, s, cells, out, command, time.perf_counter() - started, not args.no_plots))
+    print(write_outputs(tables, s, cells, out, command_line(sys.argv[1:]), time.perf_counter() - started,
+                        not args.no_plots))
     return 0
