@@ -1,16 +1,20 @@
-"""A 2-process gloo DD-PPO run, launched with torchrun, leaves identical weights on both ranks."""
+"""A 2-process gloo DD-PPO run, launched with torchrun, leaves identical weights on both ranks; its store stays on loopback."""
 
+import ipaddress
 import json
 import socket
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import torch
 from safetensors.torch import load_file
 
+from tests.proc_sockets import is_loopback
+
 WORKER = textwrap.dedent('''
-    import json, sys
+    import json, os, sys
     import torch
     from safetensors.torch import save_file
     from huma.rl import net as rl
@@ -23,6 +27,10 @@ WORKER = textwrap.dedent('''
         ngroups=2, encoder_input=32, compressed_size=64, visual_size=32, hidden_size=32)
     out = sys.argv[1]
     ctx = init_distributed(torch.device("cpu"), timeout_s=60)
+    sys.path.insert(0, sys.argv[2])
+    from proc_sockets import sockets
+    store_port = int(os.environ["MASTER_PORT"]) + 1
+    store = [str(s.address) for s in sockets() if s.protocol.startswith("tcp") and s.port == store_port]
     cfg = with_overrides(TrainConfig(net="tiny", num_envs=2, total_steps=2 * 2 * 16 * 2, seed=0,
                                      checkpoint_interval=10), ppo_num_steps=16)
     trainer = Trainer(cfg, ToyGoalEnv(2, 32, seed=ctx.rank), out, ctx=ctx, progress=False)
@@ -39,7 +47,7 @@ WORKER = textwrap.dedent('''
     save_file({k: v.contiguous() for k, v in trainer.net.state_dict().items()}, f"{out}/rank{ctx.rank}.safetensors")
     with open(f"{out}/rank{ctx.rank}.json", "w") as f:
         json.dump({"world": ctx.world_size, "changed": changed, "fresh": fresh, "steps": trainer.env_steps,
-                   "first_obs": float(trainer.collector.storage.pointgoal[0, 0, 0])}, f)
+                   "first_obs": float(trainer.collector.storage.pointgoal[0, 0, 0]), "store": store}, f)
     shutdown(ctx)
 ''')
 
@@ -62,7 +70,8 @@ def test_two_gloo_ranks_end_with_identical_weights(tmp_path):
     script = tmp_path / "worker.py"
     script.write_text(WORKER)
     cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_addr", "127.0.0.1",
-           "--master_port", str(_free_port_pair()), str(script), str(tmp_path)]
+           "--master_port", str(_free_port_pair()), str(script), str(tmp_path),
+           str(Path(__file__).resolve().parents[1])]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=180,
                           env={**__import__("os").environ, "OMP_NUM_THREADS": "1"})
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -70,6 +79,18 @@ def test_two_gloo_ranks_end_with_identical_weights(tmp_path):
     assert all(i["world"] == 2 and i["changed"] and i["fresh"] for i in info)
     assert info[0]["steps"] == info[1]["steps"] == 2 * 2 * 16 * 2  # counted over both ranks
     assert info[0]["first_obs"] != info[1]["first_obs"]  # the ranks saw different episodes
+    # one node: rank 0's straggler store listens on loopback only, not on every interface
+    assert info[0]["store"] and all(is_loopback(ipaddress.ip_address(a)) for a in info[0]["store"])
     w0, w1 = load_file(str(tmp_path / "rank0.safetensors")), load_file(str(tmp_path / "rank1.safetensors"))
     assert w0.keys() == w1.keys()
     assert all(torch.equal(w0[k], w1[k]) for k in w0)
+
+
+def test_the_store_listens_on_every_interface_only_for_several_machines():
+    from huma.rl.ddppo import store_is_local
+
+    assert store_is_local({"MASTER_ADDR": "127.0.0.1", "WORLD_SIZE": "2"})
+    assert store_is_local({"MASTER_ADDR": "localhost", "WORLD_SIZE": "2"})
+    assert store_is_local({"MASTER_ADDR": "node-a.cluster", "WORLD_SIZE": "4", "LOCAL_WORLD_SIZE": "4"})  # --standalone
+    assert not store_is_local({"MASTER_ADDR": "node-a.cluster", "WORLD_SIZE": "8", "LOCAL_WORLD_SIZE": "4"})
+    assert not store_is_local({"MASTER_ADDR": "10.0.0.5", "WORLD_SIZE": "2"})

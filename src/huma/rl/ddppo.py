@@ -8,18 +8,25 @@
 - **Straggler preemption**: once a fraction ``sync_frac`` (Falcon: 0.6) of the workers has
   finished its rollout, the others stop collecting early, but never before
   ``min_fraction`` (habitat: 0.25) of the rollout. The count lives in a ``TCPStore`` beside the
-  process group (port ``MASTER_PORT + 1``), keyed by the update number.
+  process group (port ``MASTER_PORT + 1``), keyed by the update number. When every rank runs on
+  this machine, that store listens on 127.0.0.1 only; it listens on every interface only when
+  the launcher says the run spans several machines (``store_is_local``).
 """
 
 from __future__ import annotations
 
 import datetime
+import ipaddress
 import os
+import socket
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import torch
 import torch.distributed as dist
 from torch import nn
+
+LOOPBACK = "127.0.0.1"
 
 
 @dataclass
@@ -48,9 +55,29 @@ def init_distributed(device: torch.device, timeout_s: float = 120.0) -> DistCont
     timeout = datetime.timedelta(seconds=timeout_s)
     if not dist.is_initialized():
         dist.init_process_group(backend, timeout=timeout)
-    store = dist.TCPStore(os.environ["MASTER_ADDR"], int(os.environ["MASTER_PORT"]) + 1, world,
-                          is_master=(rank == 0), timeout=timeout)
+    store = straggler_store(int(os.environ["MASTER_PORT"]) + 1, world, rank == 0, timeout)
     return DistContext(rank, world, local_rank, store)
+
+
+def store_is_local(environ: Mapping[str, str]) -> bool:
+    """True when the launcher puts every rank on this machine: ``MASTER_ADDR`` is a loopback
+    address, or torchrun's ``LOCAL_WORLD_SIZE`` (ranks on this node) equals ``WORLD_SIZE``."""
+    address = environ.get("MASTER_ADDR", "")
+    try:
+        loopback = address == "localhost" or ipaddress.ip_address(address).is_loopback
+    except ValueError:  # a host name
+        loopback = False
+    return loopback or environ.get("LOCAL_WORLD_SIZE") == environ.get("WORLD_SIZE")
+
+
+def straggler_store(port: int, world: int, is_master: bool, timeout: datetime.timedelta,
+                    environ: Mapping[str, str] = os.environ) -> dist.TCPStore:
+    """The straggler count's ``TCPStore``: rank 0 listens on 127.0.0.1 for a single-node run, and on
+    every interface (the others reach it at ``MASTER_ADDR``) when the run spans several machines."""
+    if not store_is_local(environ):
+        return dist.TCPStore(environ["MASTER_ADDR"], port, world, is_master=is_master, timeout=timeout)
+    listen_fd = socket.create_server((LOOPBACK, port)).detach() if is_master else None
+    return dist.TCPStore(LOOPBACK, port, world, is_master=is_master, timeout=timeout, master_listen_fd=listen_fd)
 
 
 def shutdown(ctx: DistContext) -> None:
