@@ -25,6 +25,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Iterator
 
+from huma.reasoning.backends.bounded_http import redact_credentials
 from huma.errors import HumaError
 
 RECORD_FILE = "run.json"
@@ -94,7 +95,9 @@ def policy_recipe(spec) -> dict:
 
 
 def recipe_hash(recipe: dict) -> str:
-    return hashlib.sha1(json.dumps(recipe, sort_keys=True, default=str).encode()).hexdigest()[:10]
+    """Ten hex digits of the recipe's SHA-1; a server URL's ``user:password@`` is left out."""
+    text = redact_credentials(json.dumps(recipe, sort_keys=True, default=str))
+    return hashlib.sha1(text.encode()).hexdigest()[:10]
 
 
 def episode_digests(episodes: list) -> dict[str, str]:
@@ -205,4 +208,4 @@ def claim(folder: Path, record: dict, has_rows: bool, rows_match=None) -> None:
 
 
 def write_record(folder: Path, record: dict) -> None:
-    write_atomic(Path(folder) / RECORD_FILE, json.dumps(record, indent=1, sort_keys=True) + "\n")
+    write_atomic(Path(folder) / RECORD_FILE, redact_credentials(json.dumps(record, indent=1, sort_keys=True)) + "\n")

@@ -61,6 +61,8 @@ def register(subparsers) -> None:
     p.add_argument("--model", default=None)
     p.add_argument("--adapter", default=None)
     p.add_argument("--base-url", default=None)
+    p.add_argument("--reasoner-deadline", type=float, default=None, metavar="SECONDS",
+                   help="openai reasoner: wall-clock limit of one call (default 30); a miss is a fallback")
     p.add_argument("--tables", default=None, help=f"comma-separated subset of {','.join(TABLE_NAMES)}")
     p.add_argument("--vlm-episodes", type=int, default=None, help="episodes per set for shipped-reasoner rows (50)")
     p.add_argument("--ablation-episodes", type=int, default=None, help="episodes for ablations (150)")
@@ -143,7 +145,7 @@ def settings_from_args(args, out: Path) -> BenchSettings:
     reasoner = None
     if args.reasoner != "none":
         reasoner = {"reasoner": args.reasoner}
-        for key in ("model", "adapter", "base_url"):
+        for key in ("model", "adapter", "base_url", "reasoner_deadline"):
             if getattr(args, key) is not None:
                 reasoner[key] = getattr(args, key)
     def pick(given, full, q):
@@ -303,6 +305,13 @@ def write_outputs(tables: list[Table], s: BenchSettings, cells: dict, out: Path,
     return text
 
 
+def command_line(argv: list[str]) -> str:
+    """The command for RESULTS.md, with any URL's ``user:password@`` redacted."""
+    from huma.reasoning.backends.bounded_http import redact_credentials
+
+    return redact_credentials("huma " + " ".join(shlex.quote(a) for a in argv)) if argv else "huma bench"
+
+
 def cmd_bench(args) -> int:
     from huma.cli.main import world_config_from_args
 
@@ -331,6 +340,6 @@ def cmd_bench(args) -> int:
         print(f"shard {args.shard} done in {(time.perf_counter() - started) / 60:.1f} min; "
               f"join the shards with: huma bench --merge SHARD_DIRS... --out {out} (same flags)")
         return 0
-    command = "huma " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else "huma bench"
-    print(write_outputs(tables, s, cells, out, command, time.perf_counter() - started, not args.no_plots))
+    print(write_outputs(tables, s, cells, out, command_line(sys.argv[1:]), time.perf_counter() - started,
+                        not args.no_plots))
     return 0
