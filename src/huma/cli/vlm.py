@@ -10,6 +10,7 @@ import functools
 
 from huma.errors import HumaError
 from huma.reasoning.fuse import Modality
+from huma.reasoning.plan import DEFAULT_PLAN_LENGTH
 from huma.reasoning.prompt import Task
 
 
@@ -155,7 +156,7 @@ def register(subparsers) -> None:
     p.add_argument("--ordinary-share", type=float, default=0.1, help="chance to record a non-switch step")
     p.add_argument("--explore", type=float, default=None,
                    help="chance of a random move during roll-outs (default 0.1 with the teacher driver, 0 with huma)")
-    p.add_argument("--n-actions", type=int, default=8)
+    p.add_argument("--n-actions", type=int, default=DEFAULT_PLAN_LENGTH)
     p.add_argument("--tasks", default=",".join(t.value for t in Task), help="comma-separated tasks to write")
     p.add_argument("--modality", default=Modality.DEPTH_JET_ARROW.value, choices=[m.value for m in Modality])
     p.add_argument("--rgb", action="store_true", help="also save the RGB frame")
@@ -206,7 +207,7 @@ def register(subparsers) -> None:
     p.add_argument("--adapter", help="PEFT LoRA adapter directory (transformers)")
     p.add_argument("--base-url", help="OpenAI-compatible server, e.g. http://127.0.0.1:8000/v1")
     p.add_argument("--api-key-env", default="OPENAI_API_KEY", help="environment variable holding the API key")
-    p.add_argument("--n-actions", type=int, default=8)
+    p.add_argument("--n-actions", type=int, default=DEFAULT_PLAN_LENGTH)
     p.add_argument("--label", help="row label in the table")
     p.add_argument("--no-text-metrics", action="store_true", help="skip SBERT / ROUGE (action samples only)")
     p.add_argument("--table", help="also write the Markdown table here")

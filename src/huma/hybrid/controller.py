@@ -41,8 +41,9 @@ from huma.hybrid.timing import LatencyModel, TimingMode, latency_steps
 from huma.errors import HumaError
 from huma.hybrid.plan_queue import PlanQueue, QueueConfig
 from huma.policies.stuck import StuckConfig, StuckDetector
-from huma.reasoning.plan import PlanStatus
+from huma.reasoning.plan import DEFAULT_PLAN_LENGTH, PlanStatus
 from huma.reasoning.reasoner import ImagePromptReasoner
+from huma.sim.config import StepConfig
 
 TRIGGERS = ("psc_w", "distance")
 
@@ -54,7 +55,7 @@ class HumaConfig:
     switch: SwitchConfig = field(default_factory=SwitchConfig)
     trigger: str = "psc_w"
     trigger_radius: float = 1.0  # the distance trigger's r
-    plan_length: int = 8
+    plan_length: int = DEFAULT_PLAN_LENGTH
     queue: QueueConfig = field(default_factory=QueueConfig)
     timing: TimingMode = TimingMode.FREEZE
     latency: LatencyModel = field(default_factory=LatencyModel)
@@ -103,7 +104,7 @@ class HumaPolicy:
         self.trigger = trigger if trigger is not None else config.make_trigger()
         self.queue = PlanQueue(config.queue)
         self.stuck = StuckDetector(StuckConfig(turns=config.stuck_turns, steps=config.stuck_steps))
-        self.dt = 0.25
+        self.dt = StepConfig.dt  # the world's control period, read again at each reset
         self._reset_episode()
 
     # ------------------------------------------------------------------ episode state
@@ -286,7 +287,7 @@ def make_huma_policy(**kw) -> HumaPolicy:
         return default if kw.get(key) is None else kw[key]
 
     reasoner_name = get("reasoner", "shipped")
-    plan_length = int(get("plan_length", 8))
+    plan_length = int(get("plan_length", HumaConfig.plan_length))
     switch = SwitchConfig(
         theta=float(get("theta", SwitchConfig.theta)),
         window=int(get("window", SwitchConfig.window)),

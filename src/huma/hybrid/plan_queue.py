@@ -36,6 +36,7 @@ import numpy as np
 
 from huma.actions import Action
 from huma.errors import HumaError
+from huma.sim.render import DepthCamera
 
 
 class DropReason(str, Enum):
@@ -76,7 +77,7 @@ def forward_clearance(depth01: np.ndarray, max_depth: float) -> float:
 class PlanQueue:
     """Holds the current plan; ``next_action`` applies the drop and STOP rules each step."""
 
-    def __init__(self, config: QueueConfig = QueueConfig(), max_depth: float = 10.0):
+    def __init__(self, config: QueueConfig = QueueConfig(), max_depth: float = DepthCamera.max_depth):
         self.config = config
         self.max_depth = max_depth
         self.actions: deque[Action] = deque()

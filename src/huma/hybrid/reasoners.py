@@ -17,6 +17,7 @@ from pathlib import Path
 
 from huma.errors import HumaError
 from huma.reasoning.fuse import FuseConfig, Modality
+from huma.reasoning.plan import DEFAULT_PLAN_LENGTH
 from huma.reasoning.reasoner import Reasoner, ReasonerConfig, ReasonerError
 
 REASONER_NAMES = ("teacher", "transformers", "openai", "shipped")
@@ -57,7 +58,7 @@ def make_reasoner(
     model: str | None = None,
     adapter: str | None = None,
     base_url: str | None = None,
-    plan_length: int = 8,
+    plan_length: int = DEFAULT_PLAN_LENGTH,
     modality: str | None = None,
     policy: str = "vlm",
 ) -> Reasoner:

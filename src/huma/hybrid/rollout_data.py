@@ -34,6 +34,7 @@ import numpy as np
 from huma.actions import Action
 from huma.reasoning.sft.data import Sample, write_jsonl
 from huma.reasoning.fuse import FuseConfig, fuse
+from huma.reasoning.plan import DEFAULT_PLAN_LENGTH
 from huma.reasoning.prompt import Task, Telemetry, build_prompt
 from huma.reasoning.reasoner import telemetry_from_obs
 from huma.reasoning.templates import answers
@@ -51,7 +52,7 @@ class MakeDataConfig:
     test_fraction: float = 0.2
     ordinary_share: float = 0.1
     explore: float = 0.1
-    n_actions: int = 8
+    n_actions: int = DEFAULT_PLAN_LENGTH
     tasks: tuple[Task, ...] = tuple(Task)
     max_steps: int = 300
     rgb: bool = False

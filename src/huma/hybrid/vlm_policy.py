@@ -45,7 +45,7 @@ def make_vlm_policy(**kw):
     if timing is TimingMode.REALISTIC:
         raise HumaError("--policy vlm: --timing realistic needs a fast policy to drive meanwhile; use freeze or pause")
     name = kw.get("reasoner") or "shipped"
-    plan_length = int(kw["plan_length"]) if kw.get("plan_length") is not None else 8
+    plan_length = int(kw["plan_length"]) if kw.get("plan_length") is not None else HumaConfig.plan_length
     config = HumaConfig(
         plan_length=plan_length,
         queue=QueueConfig(recover_steps=None),

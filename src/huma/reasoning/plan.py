@@ -23,6 +23,7 @@ _ACTION_PART = re.compile(
     re.IGNORECASE | re.MULTILINE | re.DOTALL,
 )
 MAX_PARSE_CHARS = 100_000  # bound the regex work on runaway generations
+DEFAULT_PLAN_LENGTH = 8  # HUMA's n: the actions a reasoner is asked for per plan
 
 
 class PlanStatus(str, Enum):

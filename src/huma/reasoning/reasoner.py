@@ -32,7 +32,7 @@ from huma.actions import last_action_from_obs
 
 from huma.errors import HumaError
 from huma.reasoning.fuse import FuseConfig, fuse
-from huma.reasoning.plan import Plan, parse_plan
+from huma.reasoning.plan import DEFAULT_PLAN_LENGTH, Plan, parse_plan
 from huma.reasoning.prompt import Prompt, Task, Telemetry, TrackedPerson, build_prompt
 
 
@@ -54,7 +54,7 @@ class ReasonerConfig:
     """Settings shared by all backends."""
 
     mode: Mode = Mode.ACTION
-    n_actions: int = 8
+    n_actions: int = DEFAULT_PLAN_LENGTH
     fuse: FuseConfig = field(default_factory=FuseConfig)
     path_line: bool = True  # False: no global-path waypoint and last action (the paper's telemetry)
     people_line: bool = False  # True: the tracked-people line; a model's prompt card decides

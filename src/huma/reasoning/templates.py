@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from huma.actions import Action
-from huma.reasoning.plan import format_plan
+from huma.reasoning.plan import DEFAULT_PLAN_LENGTH, format_plan
 from huma.reasoning.prompt import FULL_ANSWER_PARTS, Task
 
 PERSONAL_SPACE_M = 1.0  # the PSC radius the hybrid's switch uses
@@ -157,7 +157,7 @@ def answers(s: Situation, rng: np.random.Generator) -> dict[Task, str]:
     }
 
 
-def random_situation(rng: np.random.Generator, n_actions: int = 8) -> Situation:
+def random_situation(rng: np.random.Generator, n_actions: int = DEFAULT_PLAN_LENGTH) -> Situation:
     humans = tuple(
         HumanView(float(rng.uniform(-1, 5)), float(rng.uniform(-3, 3)), float(rng.normal(0, 0.6)), float(rng.normal(0, 0.6)))
         for _ in range(int(rng.integers(0, 4)))

@@ -27,6 +27,7 @@ import numpy as np
 
 from huma.errors import InputError
 from huma.ros.msgs import Image, OccupancyGrid, Odometry, PoseArray, PoseStamped
+from huma.sim.render import DepthCamera
 
 NO_HUMAN_DISTANCE = 100.0
 """``closest_human`` when no person is present (the simulator's value)."""
@@ -39,8 +40,8 @@ class Pose2D:
     yaw: float
 
 
-def decode_depth(msg: Image, size: tuple[int, int], max_depth_m: float = 10.0, invalid_depth_m: float = 0.0,
-                 topic: str = "depth") -> tuple[np.ndarray, int]:
+def decode_depth(msg: Image, size: tuple[int, int], max_depth_m: float = DepthCamera.max_depth,
+                 invalid_depth_m: float = 0.0, topic: str = "depth") -> tuple[np.ndarray, int]:
     """``Image`` → (normalised depth (H, W, 1) float32, number of invalid pixels)."""
     bytes_per_pixel = {"32FC1": 4, "16UC1": 2}.get(msg.encoding)
     if bytes_per_pixel is None:

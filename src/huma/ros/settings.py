@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 from huma.errors import HumaError
 from huma.ros.twist import ActionMap
+from huma.sim.render import DepthCamera
 
 @dataclass(frozen=True)
 class TopicNames:
@@ -49,7 +50,8 @@ class NodeConfig:
     """``wall`` (system time) or ``depth`` (newest depth stamp; lockstep with a simulator)."""
     depth_size: tuple[int, int] = (128, 128)
     """(H, W) the policy was trained with; other sizes are resized."""
-    max_depth_m: float = 10.0
+    max_depth_m: float = DepthCamera.max_depth
+    """The depth range the policy was trained with (the simulator camera's)."""
     invalid_depth_m: float = 0.0
     input_qos: str = "sensor"
     """QoS for depth, odometry and people: ``sensor`` (best effort) or ``reliable``."""

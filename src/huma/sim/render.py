@@ -315,7 +315,8 @@ def render_depth_batch(scene, camera: DepthCamera, poses: np.ndarray, humans: np
     return depth.transpose(0, 2, 1)
 
 
-def shade_rgb(depth: np.ndarray, label: np.ndarray, shade: np.ndarray, max_depth: float = 10.0) -> np.ndarray:
+def shade_rgb(depth: np.ndarray, label: np.ndarray, shade: np.ndarray,
+              max_depth: float = DepthCamera.max_depth) -> np.ndarray:
     """Flat-shaded RGB from the label image: walls, floor, furniture and people stay distinct.
 
     Face orientation (x- vs y-facing walls) and a gentle distance fog give shape cues.
