@@ -1,6 +1,6 @@
 """Reasoners by name: everything the hybrid (and the ``vlm`` policy) can consult.
 
-``make_reasoner`` builds:
+``make_reasoner`` builds one from the registry ``REASONERS`` (name -> factory):
 
 * ``teacher`` — the privileged planner behind the ``Reasoner`` interface
   (``huma.reasoning.backends.teacher_backend``): the oracle that bounds what a perfect VLM could
@@ -14,14 +14,12 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Callable
 
 from huma.errors import HumaError
 from huma.reasoning.fuse import FuseConfig, Modality
 from huma.reasoning.plan import DEFAULT_PLAN_LENGTH
 from huma.reasoning.reasoner import Reasoner, ReasonerConfig, ReasonerError
-
-REASONER_NAMES = ("teacher", "transformers", "openai", "shipped")
-
 
 # the shipped small reasoners (saved Qwen3-VL model directories), by the policy that asks them
 SHIPPED_REASONERS = {"vlm": "reasoner", "huma": "hybrid_reasoner"}
@@ -53,6 +51,52 @@ def parse_modality(modality: str | None) -> Modality:
         ) from None
 
 
+def _teacher(config: ReasonerConfig, *, model, adapter, base_url, policy) -> Reasoner:
+    from huma.reasoning.backends.teacher_backend import TeacherReasoner
+
+    return TeacherReasoner(config)
+
+
+def _openai(config: ReasonerConfig, *, model, adapter, base_url, policy) -> Reasoner:
+    from huma.reasoning.backends.openai_backend import OpenAIConfig, OpenAIReasoner
+
+    if not base_url or not model:
+        raise HumaError("--reasoner openai needs --base-url URL and --model NAME")
+    return OpenAIReasoner(OpenAIConfig(base_url=base_url, model=model), config)
+
+
+def _transformers(config: ReasonerConfig, *, model, adapter, base_url, policy) -> Reasoner:
+    from huma.reasoning.backends.transformers_backend import TransformersConfig, TransformersReasoner
+
+    if not model:
+        raise HumaError("--reasoner transformers needs --model DIR")
+    return TransformersReasoner(TransformersConfig(model=model, adapter=adapter), config)
+
+
+def _shipped(config: ReasonerConfig, *, model, adapter, base_url, policy) -> Reasoner:
+    from huma.reasoning.backends.transformers_backend import TransformersConfig, TransformersReasoner
+
+    if model is not None:
+        raise HumaError("--reasoner shipped takes no --model; use --reasoner transformers --model DIR")
+    model = str(shipped_reasoner_dir(policy))
+    if not Path(model).is_dir():
+        raise HumaError(
+            f"the shipped reasoner is missing ({model}); use --reasoner teacher, "
+            "or --reasoner transformers --model DIR"
+        )
+    return TransformersReasoner(TransformersConfig(model=model, adapter=adapter), config)
+
+
+# name -> factory(config, *, model, adapter, base_url, policy), in the order the error message lists them
+REASONERS: dict[str, Callable[..., Reasoner]] = {
+    "teacher": _teacher,
+    "transformers": _transformers,
+    "openai": _openai,
+    "shipped": _shipped,
+}
+REASONER_NAMES = tuple(REASONERS)
+
+
 def make_reasoner(
     name: str = "shipped",
     model: str | None = None,
@@ -64,35 +108,12 @@ def make_reasoner(
 ) -> Reasoner:
     """Build a reasoner by name (``shipped``: the one shipped for ``policy``); a missing model or
     server address is a one-line ``HumaError``."""
-    if name not in REASONER_NAMES:
+    if name not in REASONERS:
         raise HumaError(f"--reasoner must be one of {', '.join(REASONER_NAMES)}, got {name!r}")
     if plan_length < 1:
         raise HumaError(f"--plan-length must be >= 1, got {plan_length}")
     config = ReasonerConfig(n_actions=plan_length, fuse=FuseConfig(modality=parse_modality(modality)))
     try:
-        if name == "teacher":
-            from huma.reasoning.backends.teacher_backend import TeacherReasoner
-
-            return TeacherReasoner(config)
-        if name == "openai":
-            from huma.reasoning.backends.openai_backend import OpenAIConfig, OpenAIReasoner
-
-            if not base_url or not model:
-                raise HumaError("--reasoner openai needs --base-url URL and --model NAME")
-            return OpenAIReasoner(OpenAIConfig(base_url=base_url, model=model), config)
-        from huma.reasoning.backends.transformers_backend import TransformersConfig, TransformersReasoner
-
-        if name == "shipped":
-            if model is not None:
-                raise HumaError("--reasoner shipped takes no --model; use --reasoner transformers --model DIR")
-            model = str(shipped_reasoner_dir(policy))
-            if not Path(model).is_dir():
-                raise HumaError(
-                    f"the shipped reasoner is missing ({model}); use --reasoner teacher, "
-                    "or --reasoner transformers --model DIR"
-                )
-        elif not model:
-            raise HumaError("--reasoner transformers needs --model DIR")
-        return TransformersReasoner(TransformersConfig(model=model, adapter=adapter), config)
+        return REASONERS[name](config, model=model, adapter=adapter, base_url=base_url, policy=policy)
     except (ReasonerError, ImportError, OSError) as exc:
         raise HumaError(f"reasoner {name}: {exc}") from None
