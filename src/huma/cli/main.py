@@ -129,7 +129,7 @@ def cmd_eval(args) -> int:
     preflight(episodes, args.episodes)
     spec = policy_spec_from_args(args)
     policy = spec.build()  # fail fast on a missing checkpoint or reasoner, before any episode runs
-    if getattr(policy, "needs_rgb", False) and not config.rgb:
+    if policy.needs_rgb and not config.rgb:
         from dataclasses import replace
 
         config = replace(config, rgb=True)  # an RGB input setting of the reasoner

@@ -31,15 +31,17 @@ then hands back, as the paper's deployment fills a short plan from the RL policy
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from huma.actions import RL_ACTIONS, Action
+from huma.actions import Action
 from huma.hybrid.switch import DistanceTrigger, PscWindowSwitch, SwitchConfig
 from huma.hybrid.timing import LatencyModel, TimingMode, latency_steps
 from huma.errors import HumaError
 from huma.hybrid.plan_queue import PlanQueue, QueueConfig
+from huma.policies.base import PolicyBase, as_policy
 from huma.policies.stuck import StuckConfig, StuckDetector
 from huma.reasoning.plan import DEFAULT_PLAN_LENGTH, PlanStatus
 from huma.reasoning.reasoner import ImagePromptReasoner
@@ -81,24 +83,12 @@ class HumaConfig:
         return PscWindowSwitch(self.switch)
 
 
-def _sync_previous_action(fast, action: Action) -> None:
-    """Give an RL policy the executed action as its previous action (Falcon embeds a_{t-1}).
-
-    Only RL-space actions are fed back (PAUSE and BACKWARD have no embedding in the RL net);
-    STOP ends the episode, so it never needs feeding.
-    """
-    from huma.rl.policy import RLPolicy
-
-    if isinstance(fast, RLPolicy) and action in RL_ACTIONS:
-        fast._prev.fill_(int(action))
-
-
-class HumaPolicy:
+class HumaPolicy(PolicyBase):
     """The hybrid controller (``--policy huma``); also the ``vlm`` policy with an always-on trigger."""
 
     def __init__(self, fast, reasoner, config: HumaConfig = HumaConfig(), trigger=None, name: str = "huma"):
         self.name = name
-        self.fast = fast
+        self.fast = as_policy(fast)
         self.reasoner = reasoner
         self.config = config
         self.trigger = trigger if trigger is not None else config.make_trigger()
@@ -132,8 +122,7 @@ class HumaPolicy:
     @property
     def needs_rgb(self) -> bool:
         """True when the reasoner reads the RGB camera (the world must run with ``rgb=True``)."""
-        fuse = getattr(getattr(self.reasoner, "config", None), "fuse", None)
-        return isinstance(self.reasoner, ImagePromptReasoner) and fuse is not None and fuse.modality.needs_rgb
+        return isinstance(self.reasoner, ImagePromptReasoner) and self.reasoner.config.fuse.modality.needs_rgb
 
     def reset(self, env_info: dict) -> None:
         world_config = env_info.get("config")
@@ -185,7 +174,7 @@ class HumaPolicy:
         self.stuck.executed(action)
         if control != "rl":
             self.vlm_steps += 1
-            _sync_previous_action(self.fast, action)
+            self.fast.observe_executed(action)
         return action
 
     def act(self, obs: dict, info: dict) -> Action:
@@ -238,6 +227,12 @@ class HumaPolicy:
             stats["vlm_errors"] = list(self.errors)
         return stats
 
+    def status(self) -> dict:
+        """Who is in control (rl, vlm or wait), PSC_W (None when the trigger has none) and the plan left."""
+        psc_w = self.trigger.psc_w
+        return {"mode": self.control.upper(), "psc_w": float(psc_w) if math.isfinite(psc_w) else None,
+                "plan": [a.name for a in self.queue.actions]}
+
     def caption(self) -> str:
         """Who is in control, PSC_W and the plan left, for the demo video."""
         plan = " ".join(a.name[0] for a in self.queue.actions)
@@ -249,7 +244,7 @@ class HumaPolicy:
             return np.zeros((64, 64, 3), np.uint8)
         from huma.reasoning.fuse import FuseConfig, fuse
 
-        cfg = getattr(getattr(self.reasoner, "config", None), "fuse", None) or FuseConfig()
+        cfg = self.reasoner.config.fuse
         obs = self.last_request_obs
         if cfg.modality.needs_rgb and "rgb" not in obs:
             cfg = FuseConfig()

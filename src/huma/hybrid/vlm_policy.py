@@ -15,9 +15,10 @@ from huma.hybrid.plan_queue import QueueConfig
 from huma.hybrid.reasoners import make_reasoner
 from huma.hybrid.switch import EveryStepTrigger
 from huma.hybrid.timing import LatencyModel, TimingMode
+from huma.policies.base import PolicyBase
 
 
-class HoldPolicy:
+class HoldPolicy(PolicyBase):
     """The ``vlm`` policy's stand-in for a fast policy: hold still (PAUSE) when there is no plan."""
 
     name = "hold"

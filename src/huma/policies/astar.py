@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from huma.actions import Action
+from huma.policies.base import PolicyBase
 from huma.sim import geodesic
 from huma.sim.episodes import wrap_angle
 
@@ -42,7 +43,7 @@ def heading_error(state, target: np.ndarray) -> float:
     return wrap_angle(math.atan2(d[1], d[0]) - state.robot_yaw)
 
 
-class AStarPolicy:
+class AStarPolicy(PolicyBase):
     """The ``astar`` baseline."""
 
     name = "astar"

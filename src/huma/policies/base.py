@@ -1,11 +1,12 @@
 """The one small policy protocol shared by baselines, the RL policy, the VLM and the hybrid,
-and the registry that builds any of them by name."""
+its optional abilities with their defaults, and the registry that builds any policy by name."""
 
 from __future__ import annotations
 
 import importlib
+import math
 from dataclasses import dataclass
-from typing import Callable, Protocol, runtime_checkable
+from typing import Any, Callable, Protocol, runtime_checkable
 
 from huma.actions import Action
 from huma.errors import HumaError
@@ -17,7 +18,8 @@ class Policy(Protocol):
 
     ``obs`` is the gymnasium observation dict; ``info`` carries the privileged state, and
     ``info["world"]`` a ``WorldState`` snapshot for privileged planners. Stateful policies (an
-    LSTM, a plan queue) keep their state inside.
+    LSTM, a plan queue) keep their state inside. This is all a policy from outside huma must
+    have; the optional abilities are those of :class:`PolicyBase`.
     """
 
     name: str
@@ -25,6 +27,86 @@ class Policy(Protocol):
     def reset(self, env_info: dict) -> None: ...
 
     def act(self, obs: dict, info: dict) -> Action: ...
+
+
+class PolicyBase:
+    """The optional abilities of a :class:`Policy` that every caller may use, at their defaults.
+
+    huma's policies inherit it; an outside policy is given them by :func:`as_policy`.
+    """
+
+    name: str
+
+    needs_rgb: bool = False
+    """True when the policy reads ``obs["rgb"]`` (the world must run with ``rgb=True``)."""
+
+    def observe_executed(self, action: Action) -> None:
+        """Told the action that was executed when a controller above it overrode its own."""
+        return None
+
+    def episode_stats(self) -> dict:
+        """Per-episode counters merged into each ``episodes.jsonl`` row (none by default)."""
+        return {}
+
+    def status(self) -> dict:
+        """Who is in control, PSC_W and the queued plan, for the ROS status topic."""
+        return {"mode": "RL", "psc_w": None, "plan": []}
+
+
+class OutsidePolicy(PolicyBase):
+    """A policy that does not inherit :class:`PolicyBase` (``huma ros run --policy module:callable``).
+
+    Its own optional abilities are used where it has them, the defaults where not; any other
+    attribute is read from it.
+    """
+
+    def __init__(self, policy: Any):
+        self.policy = policy
+
+    def __getattr__(self, attribute: str):  # only reached for what the adapter itself lacks
+        if attribute == "policy":  # not set yet (a copy being made)
+            raise AttributeError(attribute)
+        return getattr(self.policy, attribute)
+
+    @property
+    def name(self) -> str:
+        return getattr(self.policy, "name", type(self.policy).__name__)
+
+    @property
+    def needs_rgb(self) -> bool:
+        return bool(getattr(self.policy, "needs_rgb", False))
+
+    def _ability(self, name: str) -> Callable:
+        own = getattr(self.policy, name, None)
+        return own if callable(own) else getattr(PolicyBase, name).__get__(self)
+
+    def reset(self, env_info: dict) -> None:
+        self.policy.reset(env_info)
+
+    def act(self, obs: dict, info: dict) -> Action:
+        return self.policy.act(obs, info)
+
+    def observe_executed(self, action: Action) -> None:
+        self._ability("observe_executed")(action)
+
+    def episode_stats(self) -> dict:
+        return self._ability("episode_stats")()
+
+    def status(self) -> dict:
+        """Its own ``status()``, else what it shows of a hybrid: ``control``, ``trigger.psc_w`` and
+        ``queue.actions`` where it has them (RL, no PSC_W and no plan where not)."""
+        own = getattr(self.policy, "status", None)
+        if callable(own):
+            return own()
+        psc_w = getattr(getattr(self.policy, "trigger", None), "psc_w", None)
+        return {"mode": str(getattr(self.policy, "control", "rl")).upper(),
+                "psc_w": None if psc_w is None or not math.isfinite(psc_w) else float(psc_w),
+                "plan": [Action(a).name for a in getattr(getattr(self.policy, "queue", None), "actions", ())]}
+
+
+def as_policy(policy: Any) -> PolicyBase:
+    """``policy`` itself when it inherits :class:`PolicyBase`, else wrapped in :class:`OutsidePolicy`."""
+    return policy if isinstance(policy, PolicyBase) else OutsidePolicy(policy)
 
 
 @dataclass(frozen=True)
@@ -39,7 +121,7 @@ class PolicyEntry:
     factory: str
     summary: str
 
-    def load(self) -> Callable[..., Policy]:
+    def load(self) -> Callable[..., PolicyBase]:
         module, _, attribute = self.factory.partition(":")
         return getattr(importlib.import_module(module), attribute)
 
@@ -59,7 +141,7 @@ POLICIES: dict[str, PolicyEntry] = {
 POLICY_NAMES = tuple(POLICIES)
 
 
-def make_policy(name: str, **kwargs) -> Policy:
+def make_policy(name: str, **kwargs) -> PolicyBase:
     """Build a policy by name; keyword arguments go to its factory."""
     if name not in POLICIES:
         raise HumaError(f"unknown policy {name!r}; expected one of {', '.join(POLICY_NAMES)}")

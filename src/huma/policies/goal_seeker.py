@@ -9,9 +9,10 @@ from __future__ import annotations
 import math
 
 from huma.actions import Action
+from huma.policies.base import PolicyBase
 
 
-class GoalSeekerPolicy:
+class GoalSeekerPolicy(PolicyBase):
     name = "goal-seeker"
 
     def __init__(self, stop_distance: float = 0.2, turn_threshold_deg: float = 6.0):

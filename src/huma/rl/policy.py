@@ -12,7 +12,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from huma.actions import Action
+from huma.actions import RL_ACTIONS, Action
+from huma.policies.base import PolicyBase
 from huma.policies.stuck import StuckConfig, StuckDetector
 from huma.rl.net import PointNavNet
 
@@ -33,7 +34,7 @@ ESCAPE_STEPS = 8  # sampled actions per escape (chosen on a selection set, docs/
 _STOP_INDEX = torch.tensor([int(Action.STOP)])
 
 
-class RLPolicy:
+class RLPolicy(PolicyBase):
     """A trained :class:`PointNavNet` behind the ``Policy`` protocol (one env) and a batched form.
 
     ``deterministic=False`` samples actions, as Falcon's evaluator does; ``True`` takes the argmax.
@@ -101,6 +102,13 @@ class RLPolicy:
         if self.stuck is not None:
             self.stuck.executed(Action(action))
         return Action(action)
+
+    def observe_executed(self, action: Action) -> None:
+        """Take the executed action as the previous action (the net embeds a_{t-1}) when a
+        controller above overrode this policy's own; only RL-space actions are taken (PAUSE and
+        BACKWARD have no embedding, and STOP ends the episode)."""
+        if action in RL_ACTIONS:
+            self._prev.fill_(int(action))
 
     @torch.inference_mode()
     def act_batch(self, obs: dict, prev_actions: torch.Tensor, masks: torch.Tensor,

@@ -40,6 +40,7 @@ import numpy as np
 
 from huma.actions import Action
 from huma.errors import HumaError
+from huma.policies.base import PolicyBase, as_policy
 from huma.ros.msgs import (Header, Image, OccupancyGrid, Odometry, PoseArray, PoseStamped, String, Time, Twist,
                            TwistStamped, Vector3)
 from huma.ros.observation import (Pose2D, closest_human, decode_depth, goal_position,
@@ -64,35 +65,24 @@ class Command:
     stamp_ns: int
 
 
-def _policy_status(policy: Any) -> dict:
-    """Mode, PSC_W and plan for the status topic.
-
-    The hybrid (``huma.hybrid.controller.HumaPolicy``) exposes who is in control (``control``: rl,
-    vlm or wait), its switch (``trigger.psc_w``) and the queued plan (``queue.actions``); any
-    other policy is reported as RL with no PSC_W and no plan.
-    """
-    trigger, queue = getattr(policy, "trigger", None), getattr(policy, "queue", None)
-    psc_w = getattr(trigger, "psc_w", None)
-    return {"mode": str(getattr(policy, "control", "rl")).upper(),
-            "psc_w": None if psc_w is None or not math.isfinite(psc_w) else float(psc_w),
-            "plan": [Action(a).name for a in getattr(queue, "actions", ())]}
-
-
-def _policy_error(policy: Any, error: Exception) -> str:
+def _policy_error(policy: PolicyBase, error: Exception) -> str:
     """One line for the status; privileged simulator-only policies get told what is missing."""
-    name = getattr(policy, "name", type(policy).__name__)
     if isinstance(error, KeyError) and error.args and error.args[0] in ("world", "geodesic_to_goal"):
-        return (f"policy {name} needs the simulator's privileged state (info[{error.args[0]!r}]); give the node a "
+        return (f"policy {policy.name} needs the simulator's privileged state (info[{error.args[0]!r}]); give the node a "
                 "known map (--use-map) or use a policy that reads only the observation (rl, vlm)")
-    return f"policy {name}: {type(error).__name__}: {error}"
+    return f"policy {policy.name}: {type(error).__name__}: {error}"
 
 
 class NavigationNode:
-    """Message handlers, the observation, decisions and the command of the moment (thread-safe)."""
+    """Message handlers, the observation, decisions and the command of the moment (thread-safe).
+
+    ``policy`` is any object with ``name``, ``reset`` and ``act``; one that does not inherit
+    ``PolicyBase`` is given the optional abilities (``status`` for the status topic) by ``as_policy``.
+    """
 
     def __init__(self, policy: Any, config: NodeConfig = NodeConfig(),
                  clock: Callable[[], int] = time.time_ns, arrival_clock: Callable[[], int] = time.monotonic_ns):
-        self.policy = policy
+        self.policy = as_policy(policy)
         self.config = config
         self._clock = clock
         self._arrival_clock = arrival_clock
@@ -361,13 +351,13 @@ class NavigationNode:
                       "action": command.action.name if command.action is not None else None,
                       "decided_at": None if self._decided_at is None else self._decided_at / 1e9,
                       "decisions": self._decisions,
-                      "policy": getattr(self.policy, "name", type(self.policy).__name__),
+                      "policy": self.policy.name,
                       "latency_ms": None if math.isnan(self._latency_ms) else round(self._latency_ms, 3),
                       "policy_ms": None if math.isnan(self._policy_ms) else round(self._policy_ms, 3),
                       "goal": None if self._goal is None else self._goal.tolist(),
                       "map": None if self._map_stamp is None else self._map_stamp / 1e9,
                       "events": events}
-        status.update(_policy_status(self.policy))
+        status.update(self.policy.status())
         return String(data=json.dumps(status, default=str))
 
 

@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from huma.policies.base import as_policy
 from huma.ros.bag import McapBagWriter
 from huma.ros.compose import header, occupancy_grid
 from huma.ros.msgs import String, Twist, TwistStamped, Vector3
@@ -21,7 +22,9 @@ from huma.ros.twist import ActionMap
 
 def record_episode(env: Any, policy: Any, index: int, out_path: str | Path, stamped: bool = False,
                    config: SimRobotConfig = SimRobotConfig()) -> dict:
-    """Run episode ``index`` in-process with ``policy`` and write it to ``out_path`` (.mcap)."""
+    """Run episode ``index`` in-process with ``policy`` (any object with ``reset`` and ``act``) and
+    write it to ``out_path`` (.mcap)."""
+    policy = as_policy(policy)
     topics, frames = config.topics, config.frames
     actions = ActionMap.from_step(env.config.step)
     dt_ns = int(round(env.config.step.dt * 1e9))
@@ -41,7 +44,7 @@ def record_episode(env: Any, policy: Any, index: int, out_path: str | Path, stam
             twist = Twist(linear=Vector3(x=vx), angular=Vector3(z=wz))
             command = TwistStamped(header=header(stamp, frames.base), twist=twist) if stamped else twist
             bag.write(topics.cmd_vel, command, stamp)
-            status = {"stamp": stamp / 1e9, "action": action.name, "policy": getattr(policy, "name", "?")}
+            status = {"stamp": stamp / 1e9, "action": action.name, "policy": policy.name}
             bag.write(topics.status, String(data=json.dumps(status)), stamp)
             obs, _, terminated, truncated, info = env.step(action)
             done = terminated or truncated

@@ -112,9 +112,12 @@ class SocialNavEnv(gym.Env):
 
 
 def run_episode(env: SocialNavEnv, policy, index: int, on_step=None) -> dict:
-    """Run one episode with a policy; returns the per-episode metrics row.
+    """Run one episode with a policy; returns the per-episode metrics row and the policy's
+    ``episode_stats()``.
 
-    ``on_step(env, obs, info, action)`` is called before each action (video recording).
+    ``policy`` is a huma policy (``huma.policies.base.PolicyBase``; ``as_policy`` there gives an
+    outside one the optional abilities). ``on_step(env, obs, info, action)`` is called before
+    each action (video recording).
     """
     obs, info = env.reset(options={"episode_index": index})
     policy.reset({"episode": env.world.episode, "config": env.config})
@@ -125,11 +128,7 @@ def run_episode(env: SocialNavEnv, policy, index: int, on_step=None) -> dict:
             on_step(env, obs, info, action)
         obs, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
-    row = env.episode_summary()
-    extra = getattr(policy, "episode_stats", None)
-    if callable(extra):
-        row.update(extra())
-    return row
+    return {**env.episode_summary(), **policy.episode_stats()}
 
 
 gym.register(id="huma/SocialNav-v0", entry_point="huma.sim.env:SocialNavEnv")
