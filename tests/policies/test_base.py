@@ -4,13 +4,20 @@ import pytest
 
 from huma.actions import Action
 from huma.errors import HumaError
-from huma.policies import PolicyBase, as_policy, make_policy
+from huma.policies import POLICIES, PolicyBase, as_policy, make_policy, policy_entry
 
 
 def test_unknown_policy_is_a_one_line_error():
-    with pytest.raises(HumaError) as err:
-        make_policy("nope")
-    assert str(err.value) == "unknown policy 'nope'; expected one of astar, orca, teacher, explorer, rl, huma, vlm"
+    for build in (lambda: make_policy("nope"), lambda: policy_entry("nope")):
+        with pytest.raises(HumaError) as err:
+            build()
+        assert str(err.value) == "unknown policy 'nope'; expected one of astar, orca, teacher, explorer, rl, huma, vlm"
+
+
+def test_entries_say_what_each_policy_takes():
+    assert [n for n, e in POLICIES.items() if e.learned] == ["rl"]
+    assert [n for n, e in POLICIES.items() if e.reasoning] == ["huma", "vlm"]
+    assert [n for n, e in POLICIES.items() if e.teacher_config] == ["teacher", "explorer"]
 
 
 def test_huma_policies_have_the_optional_abilities():

@@ -32,6 +32,7 @@ from pathlib import Path
 from huma.bench.runner import PolicySpec
 from huma.hybrid.switch import SwitchConfig
 from huma.hybrid.timing import PAPER_LATENCY_S
+from huma.policies import policy_entry
 from huma.reasoning.fuse import Modality
 
 METRICS = ("SR", "SPL", "PSC", "H-Coll")
@@ -99,12 +100,13 @@ def _digest_files(files: tuple[tuple[str, int, int], ...]) -> str:  # keyed by s
 
 def weights_digests(spec: PolicySpec) -> dict:
     """Digests of the RL checkpoint and the reasoner weights (and adapter) a policy recipe loads."""
-    kw, out = spec.kwargs, {}
-    if spec.name == "rl" or (spec.name == "huma" and kw.get("fast_policy", "rl") == "rl"):
+    kw, out, entry = spec.kwargs, {}, policy_entry(spec.name)
+    fast = policy_entry(kw.get("fast_policy", "rl")) if spec.name == "huma" else None
+    if entry.learned or (fast is not None and fast.learned):
         from huma.rl.policy import default_checkpoint_path
 
         out["checkpoint"] = _digest(str(kw.get("checkpoint") or default_checkpoint_path()))
-    if spec.name in ("huma", "vlm"):
+    if entry.reasoning:
         from huma.hybrid.reasoners import shipped_reasoner_dir
 
         reasoner = kw.get("reasoner") or "shipped"
@@ -156,20 +158,21 @@ def _cap(n: int | None, limit: int | None) -> int | None:
     return limit if n is None else min(n, limit)
 
 
+def _learned_kwargs(s: BenchSettings) -> dict:
+    """The fast policy's own settings: a learned one is deterministic, so runs resume reproducibly."""
+    if not policy_entry(s.fast_policy).learned:
+        return {}
+    return {"deterministic": True, **({"checkpoint": s.checkpoint} if s.checkpoint else {})}
+
+
 def _fast_kwargs(s: BenchSettings) -> dict:
-    """The hybrid's fast-policy settings: deterministic RL, so runs resume reproducibly."""
-    if s.fast_policy == "rl":
-        kw = {"deterministic": True}
-        if s.checkpoint:
-            kw["checkpoint"] = s.checkpoint
-        return kw
-    return {"fast_policy": s.fast_policy}
+    """The hybrid's fast-policy settings (the fast policy is named where it is not the default)."""
+    named = {} if s.fast_policy == "rl" else {"fast_policy": s.fast_policy}
+    return {**named, **_learned_kwargs(s)}
 
 
 def fast_spec(s: BenchSettings) -> PolicySpec:
-    if s.fast_policy == "rl":
-        return PolicySpec("rl", _fast_kwargs(s), label="rl")
-    return PolicySpec(s.fast_policy, {}, label=s.fast_policy)
+    return PolicySpec(s.fast_policy, _learned_kwargs(s), label=s.fast_policy)
 
 
 # settings equal to the hybrid's defaults are left out, so equal rules share one run

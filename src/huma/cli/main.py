@@ -85,25 +85,27 @@ def add_policy_arguments(p: argparse.ArgumentParser) -> None:
 
 def policy_spec_from_args(args):
     from huma.bench.runner import PolicySpec
+    from huma.policies import policy_entry
 
+    policy = policy_entry(args.policy)
     kw: dict = {}
-    if args.escape_stuck is not None and args.policy != "rl":
+    if args.escape_stuck is not None and not policy.learned:
         raise HumaError(f"--escape-stuck/--no-escape-stuck apply to --policy rl only (the hybrid has its own stuck "
                         f"trigger), not {args.policy!r}")
     if args.teacher:
-        if args.policy not in ("teacher", "explorer"):
+        if not policy.teacher_config:
             raise HumaError(f"--teacher applies to --policy teacher or explorer, not {args.policy!r}")
         from huma.policies.teacher import parse_teacher_overrides
 
         kw.update(parse_teacher_overrides(args.teacher))
-    if args.policy == "rl":
+    if policy.learned:
         if args.checkpoint:
             kw["checkpoint"] = args.checkpoint
         if args.sample:
             kw["deterministic"] = False
         if args.escape_stuck is not None:
             kw["escape_stuck"] = args.escape_stuck
-    if args.policy in ("huma", "vlm"):
+    if policy.reasoning:
         for key in ("checkpoint", "reasoner", "model", "adapter", "base_url", "timing", "latency", "theta",
                     "window", "plan_length", "modality", "stuck_turns", "stuck_steps"):
             v = getattr(args, key)

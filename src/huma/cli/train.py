@@ -185,7 +185,9 @@ def expert_overrides(pairs: list[str], expert: str | None) -> dict:
     """``--teacher FIELD=VALUE`` pairs, for the run's expert (None: the run has none)."""
     if not pairs:
         return {}
-    if expert not in ("teacher", "explorer"):
+    from huma.policies import policy_entry
+
+    if expert is None or not policy_entry(expert).teacher_config:
         raise HumaError(f"--teacher applies to an --expert teacher or explorer, not {expert!r}")
     from huma.policies.teacher import parse_teacher_overrides
 

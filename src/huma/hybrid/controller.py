@@ -41,7 +41,7 @@ from huma.hybrid.switch import DistanceTrigger, PscWindowSwitch, SwitchConfig
 from huma.hybrid.timing import LatencyModel, TimingMode, latency_steps
 from huma.errors import HumaError
 from huma.hybrid.plan_queue import PlanQueue, QueueConfig
-from huma.policies.base import PolicyBase, as_policy
+from huma.policies.base import PolicyBase, as_policy, make_policy, policy_entry
 from huma.policies.stuck import StuckConfig, StuckDetector
 from huma.reasoning.plan import DEFAULT_PLAN_LENGTH, PlanStatus
 from huma.reasoning.reasoner import ImagePromptReasoner
@@ -275,7 +275,6 @@ def make_huma_policy(**kw) -> HumaPolicy:
     unknown = sorted(set(kw) - set(HUMA_KEYS))
     if unknown:
         raise HumaError(f"--policy huma: unknown setting(s) {', '.join(unknown)}; expected {', '.join(HUMA_KEYS)}")
-    from huma.policies import make_policy
     from huma.hybrid.reasoners import make_reasoner
 
     def get(key, default):
@@ -305,14 +304,14 @@ def make_huma_policy(**kw) -> HumaPolicy:
         stuck_turns=_count_or_off("--stuck-turns", kw.get("stuck_turns", HumaConfig.stuck_turns)),
         stuck_steps=_count_or_off("--stuck-steps", kw.get("stuck_steps", HumaConfig.stuck_steps)),
     )
-    fast_name = get("fast_policy", "rl")
-    if fast_name in ("huma", "vlm"):
-        raise HumaError(f"fast_policy must be a plain policy (rl, astar, orca, teacher), got {fast_name!r}")
+    fast = policy_entry(get("fast_policy", "rl"))
+    if fast.reasoning:
+        raise HumaError(f"fast_policy must be a plain policy (rl, astar, orca, teacher), got {fast.name!r}")
     fast_kw = {k: kw[k] for k in ("checkpoint", "deterministic") if kw.get(k) is not None}
-    if fast_kw and fast_name != "rl":
-        raise HumaError(f"{', '.join(fast_kw)} apply to the rl fast policy only, not {fast_name!r}")
-    if fast_name == "rl":
+    if fast_kw and not fast.learned:
+        raise HumaError(f"{', '.join(fast_kw)} apply to the rl fast policy only, not {fast.name!r}")
+    if fast.learned:
         fast_kw["escape_stuck"] = False  # the hybrid's stuck trigger asks the reasoner instead
     reasoner = make_reasoner(reasoner_name, kw.get("model"), kw.get("adapter"), kw.get("base_url"), plan_length,
                              kw.get("modality"), policy="huma")
-    return HumaPolicy(make_policy(fast_name, **fast_kw), reasoner, config)
+    return HumaPolicy(make_policy(fast.name, **fast_kw), reasoner, config)

@@ -111,7 +111,7 @@ def as_policy(policy: Any) -> PolicyBase:
 
 @dataclass(frozen=True)
 class PolicyEntry:
-    """A policy by name: where its factory lives (``module:attribute``) and what it is.
+    """A policy by name: where its factory lives (``module:attribute``), what it is and what it takes.
 
     The factory is imported only when the policy is built, so ``huma --help`` stays quick and a
     policy in a higher layer (the hybrid) is named here without this package importing it.
@@ -120,6 +120,12 @@ class PolicyEntry:
     name: str
     factory: str
     summary: str
+    learned: bool = False
+    """Runs the trained RL network: takes ``--checkpoint``, ``--sample`` and ``--escape-stuck``."""
+    reasoning: bool = False
+    """Consults a reasoner: takes the hybrid's settings and cannot be the hybrid's fast policy."""
+    teacher_config: bool = False
+    """Takes ``TeacherConfig`` overrides (``--teacher FIELD=VALUE``)."""
 
     def load(self) -> Callable[..., PolicyBase]:
         module, _, attribute = self.factory.partition(":")
@@ -131,18 +137,25 @@ POLICIES: dict[str, PolicyEntry] = {
     for entry in (
         PolicyEntry("astar", "huma.policies.astar:AStarPolicy", "Falcon's A* on the known map"),
         PolicyEntry("orca", "huma.policies.orca:OrcaPolicy", "Falcon's ORCA baseline"),
-        PolicyEntry("teacher", "huma.policies.teacher:TeacherPolicy", "the privileged social planner"),
-        PolicyEntry("explorer", "huma.policies.explorer:ExplorerPolicy", "the teacher on the map seen so far"),
-        PolicyEntry("rl", "huma.rl.policy:make_rl_policy", "the trained RL policy"),
-        PolicyEntry("huma", "huma.hybrid.controller:make_huma_policy", "the HUMA hybrid"),
-        PolicyEntry("vlm", "huma.hybrid.vlm_policy:make_vlm_policy", "the reasoner alone"),
+        PolicyEntry("teacher", "huma.policies.teacher:TeacherPolicy", "the privileged social planner",
+                    teacher_config=True),
+        PolicyEntry("explorer", "huma.policies.explorer:ExplorerPolicy", "the teacher on the map seen so far",
+                    teacher_config=True),
+        PolicyEntry("rl", "huma.rl.policy:make_rl_policy", "the trained RL policy", learned=True),
+        PolicyEntry("huma", "huma.hybrid.controller:make_huma_policy", "the HUMA hybrid", reasoning=True),
+        PolicyEntry("vlm", "huma.hybrid.vlm_policy:make_vlm_policy", "the reasoner alone", reasoning=True),
     )
 }
 POLICY_NAMES = tuple(POLICIES)
 
 
-def make_policy(name: str, **kwargs) -> PolicyBase:
-    """Build a policy by name; keyword arguments go to its factory."""
+def policy_entry(name: str) -> PolicyEntry:
+    """The registered policy ``name``; an unknown name is a one-line ``HumaError``."""
     if name not in POLICIES:
         raise HumaError(f"unknown policy {name!r}; expected one of {', '.join(POLICY_NAMES)}")
-    return POLICIES[name].load()(**kwargs)
+    return POLICIES[name]
+
+
+def make_policy(name: str, **kwargs) -> PolicyBase:
+    """Build a policy by name; keyword arguments go to its factory."""
+    return policy_entry(name).load()(**kwargs)

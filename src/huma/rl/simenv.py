@@ -33,9 +33,9 @@ class PolicyExpert:
 
     def __init__(self, envs: BatchedEnv, name: str, **overrides):
         """``overrides``: constructor arguments of the expert (e.g. the teacher's cost weights)."""
-        from huma.policies import make_policy
+        from huma.policies import make_policy, policy_entry
 
-        kwargs = {"actions": "rl", **overrides} if name in ("teacher", "explorer") else overrides
+        kwargs = {"actions": "rl", **overrides} if policy_entry(name).teacher_config else overrides
         self.envs, self.name = envs, name
         self.policies = [make_policy(name, **kwargs) for _ in range(envs.num_envs)]
 
