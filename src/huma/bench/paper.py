@@ -30,7 +30,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from huma.bench.runner import PolicySpec
-from huma.hybrid.switch import SwitchConfig
+from huma.hybrid.settings import HybridSettings
 from huma.hybrid.timing import PAPER_LATENCY_S
 from huma.policies import policy_entry
 from huma.reasoning.fuse import Modality
@@ -67,7 +67,7 @@ class Run:
         if weights:
             recipe["weights"] = weights
         if self.spec.name == "huma":
-            from huma.hybrid.controller import HumaConfig
+            from huma.hybrid.settings import HumaConfig
 
             recipe["defaults"] = asdict(HumaConfig())
         if self.spec.name == "rl":
@@ -101,7 +101,7 @@ def _digest_files(files: tuple[tuple[str, int, int], ...]) -> str:  # keyed by s
 def weights_digests(spec: PolicySpec) -> dict:
     """Digests of the RL checkpoint and the reasoner weights (and adapter) a policy recipe loads."""
     kw, out, entry = spec.kwargs, {}, policy_entry(spec.name)
-    fast = policy_entry(kw.get("fast_policy", "rl")) if spec.name == "huma" else None
+    fast = policy_entry(kw.get("fast_policy", HybridSettings.fast_policy)) if spec.name == "huma" else None
     if entry.learned or (fast is not None and fast.learned):
         from huma.rl.policy import default_checkpoint_path
 
@@ -109,7 +109,7 @@ def weights_digests(spec: PolicySpec) -> dict:
     if entry.reasoning:
         from huma.hybrid.reasoners import shipped_reasoner_dir
 
-        reasoner = kw.get("reasoner") or "shipped"
+        reasoner = kw.get("reasoner") or HybridSettings.reasoner
         model = shipped_reasoner_dir(spec.name) if reasoner == "shipped" else kw.get("model") if reasoner == "transformers" else None
         if model:
             out["reasoner"] = _digest(str(model))
@@ -167,7 +167,7 @@ def _learned_kwargs(s: BenchSettings) -> dict:
 
 def _fast_kwargs(s: BenchSettings) -> dict:
     """The hybrid's fast-policy settings (the fast policy is named where it is not the default)."""
-    named = {} if s.fast_policy == "rl" else {"fast_policy": s.fast_policy}
+    named = {} if s.fast_policy == HybridSettings.fast_policy else {"fast_policy": s.fast_policy}
     return {**named, **_learned_kwargs(s)}
 
 
@@ -175,8 +175,8 @@ def fast_spec(s: BenchSettings) -> PolicySpec:
     return PolicySpec(s.fast_policy, _learned_kwargs(s), label=s.fast_policy)
 
 
-# settings equal to the hybrid's defaults are left out, so equal rules share one run
-HUMA_DEFAULTS = {"theta": SwitchConfig.theta, "window": SwitchConfig.window, "plan_length": 8, "timing": "freeze"}
+# the settings the ablations vary: left out where equal to the default, so equal rules share one run
+HUMA_DEFAULTS = {key: getattr(HybridSettings, key) for key in ("theta", "window", "plan_length", "timing")}
 
 
 def huma_spec(s: BenchSettings, label: str, reasoner: dict, **settings) -> PolicySpec:

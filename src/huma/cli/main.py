@@ -56,7 +56,13 @@ def world_config_from_args(args):
 
 
 def add_policy_arguments(p: argparse.ArgumentParser) -> None:
+    from huma.hybrid.reasoners import REASONER_NAMES
+    from huma.hybrid.settings import HybridSettings
+    from huma.hybrid.timing import TimingMode
     from huma.policies import POLICY_NAMES
+
+    def hybrid(text: str, key: str, note: str = "") -> str:  # a hybrid flag's help, with its default
+        return f"{text} (default {getattr(HybridSettings, key)}{note})"
 
     p.add_argument("--policy", choices=POLICY_NAMES, default="astar")
     p.add_argument("--checkpoint", default=None, help="RL checkpoint (default: the shipped one)")
@@ -67,20 +73,29 @@ def add_policy_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--teacher", action="append", default=[], metavar="FIELD=VALUE",
                    help="teacher/explorer: set a TeacherConfig field, e.g. w_ps=3 or actions=rl (the students' "
                         "four actions); repeatable")
-    p.add_argument("--reasoner", default=None, help="huma/vlm: teacher | transformers | openai | shipped")
+    p.add_argument("--reasoner", default=None, help=hybrid(f"huma/vlm: {' | '.join(REASONER_NAMES)}", "reasoner"))
     p.add_argument("--model", default=None, help="reasoner model directory or served model name")
     p.add_argument("--adapter", default=None, help="PEFT LoRA adapter directory")
     p.add_argument("--base-url", default=None, help="OpenAI-compatible server URL")
-    p.add_argument("--timing", default=None, help="huma: freeze | pause | realistic")
+    p.add_argument("--timing", default=None, help=hybrid(f"huma: {' | '.join(m.value for m in TimingMode)}", "timing"))
     p.add_argument("--latency", default=None, help="huma: measured | fixed:SECONDS | default")
-    p.add_argument("--theta", type=float, default=None, help="huma: PSC_W switch threshold")
-    p.add_argument("--window", type=int, default=None, help="huma: PSC_W window W")
-    p.add_argument("--plan-length", type=int, default=None, help="huma/vlm: actions per plan n")
+    p.add_argument("--theta", type=float, default=None, help=hybrid("huma: PSC_W switch threshold", "theta"))
+    p.add_argument("--window", type=int, default=None, help=hybrid("huma: PSC_W window W", "window"))
+    p.add_argument("--plan-length", type=int, default=None, help=hybrid("huma/vlm: actions per plan n", "plan_length"))
     p.add_argument("--modality", default=None, help="huma/vlm: fused-image input setting")
     p.add_argument("--stuck-turns", default=None,
-                   help="huma: also ask the reasoner after this many turns in place in a row (default 36; off)")
+                   help=hybrid("huma: also ask the reasoner after this many turns in place in a row", "stuck_turns",
+                               "; off"))
     p.add_argument("--stuck-steps", default=None,
-                   help="huma: also ask it after this many steps without getting closer to the goal (default 40; off)")
+                   help=hybrid("huma: also ask it after this many steps without getting closer to the goal",
+                               "stuck_steps", "; off"))
+
+
+def hybrid_flag_keys() -> tuple[str, ...]:
+    """The hybrid settings a ``huma eval`` flag of the same name sets (``--plan-length``: ``plan_length``)."""
+    from huma.hybrid.settings import FIELDS
+
+    return tuple(k for k, f in FIELDS.items() if f.metadata["flag"] == f"--{k.replace('_', '-')}")
 
 
 def policy_spec_from_args(args):
@@ -106,8 +121,7 @@ def policy_spec_from_args(args):
         if args.escape_stuck is not None:
             kw["escape_stuck"] = args.escape_stuck
     if policy.reasoning:
-        for key in ("checkpoint", "reasoner", "model", "adapter", "base_url", "timing", "latency", "theta",
-                    "window", "plan_length", "modality", "stuck_turns", "stuck_steps"):
+        for key in hybrid_flag_keys():
             v = getattr(args, key)
             if v is not None:
                 kw[key] = v

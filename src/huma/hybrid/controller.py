@@ -32,55 +32,19 @@ then hands back, as the paper's deployment fills a short plan from the RL policy
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from huma.actions import Action
-from huma.hybrid.switch import DistanceTrigger, PscWindowSwitch, SwitchConfig
-from huma.hybrid.timing import LatencyModel, TimingMode, latency_steps
 from huma.errors import HumaError
-from huma.hybrid.plan_queue import PlanQueue, QueueConfig
+from huma.hybrid.plan_queue import PlanQueue
+from huma.hybrid.settings import HumaConfig, huma_settings
+from huma.hybrid.timing import TimingMode, latency_steps
 from huma.policies.base import PolicyBase, as_policy, make_policy, policy_entry
 from huma.policies.stuck import StuckConfig, StuckDetector
-from huma.reasoning.plan import DEFAULT_PLAN_LENGTH, PlanStatus
+from huma.reasoning.plan import PlanStatus
 from huma.reasoning.reasoner import ImagePromptReasoner
 from huma.sim.config import StepConfig
-
-TRIGGERS = ("psc_w", "distance")
-
-
-@dataclass(frozen=True)
-class HumaConfig:
-    """Every setting of the hybrid (defaults: the paper's θ = 0.8, r = 1.0 m, n = 8, freeze)."""
-
-    switch: SwitchConfig = field(default_factory=SwitchConfig)
-    trigger: str = "psc_w"
-    trigger_radius: float = 1.0  # the distance trigger's r
-    plan_length: int = DEFAULT_PLAN_LENGTH
-    queue: QueueConfig = field(default_factory=QueueConfig)
-    timing: TimingMode = TimingMode.FREEZE
-    latency: LatencyModel = field(default_factory=LatencyModel)
-    timeout_s: float | None = None
-    stuck_turns: int | None = 36  # stuck trigger: turns in place in a row (None: off)
-    stuck_steps: int | None = 40  # stuck trigger: steps without getting closer to the goal (None: off)
-
-    def __post_init__(self) -> None:
-        if self.trigger not in TRIGGERS:
-            raise HumaError(f"trigger must be one of {', '.join(TRIGGERS)}, got {self.trigger!r}")
-        if self.plan_length < 1:
-            raise HumaError(f"--plan-length must be >= 1, got {self.plan_length}")
-        if self.timeout_s is not None and self.timeout_s <= 0:
-            raise HumaError(f"timeout must be > 0 s, got {self.timeout_s}")
-        if self.stuck_turns is not None and self.stuck_turns < 1:
-            raise HumaError(f"--stuck-turns must be >= 1 (or off), got {self.stuck_turns}")
-        if self.stuck_steps is not None and self.stuck_steps < 1:
-            raise HumaError(f"--stuck-steps must be >= 1 (or off), got {self.stuck_steps}")
-
-    def make_trigger(self):
-        if self.trigger == "distance":
-            return DistanceTrigger(self.trigger_radius)
-        return PscWindowSwitch(self.switch)
 
 
 class HumaPolicy(PolicyBase):
@@ -251,67 +215,18 @@ class HumaPolicy(PolicyBase):
         return fuse(obs.get("depth"), obs["pointgoal"], obs.get("rgb"), cfg)
 
 
-HUMA_KEYS = (
-    "checkpoint", "reasoner", "model", "adapter", "base_url", "timing", "latency", "theta", "window",
-    "plan_length", "modality", "deterministic",
-    # settings beyond the CLI flags (the benchmark's ablations)
-    "fast_policy", "trigger", "trigger_radius", "radius", "comparison", "recover_steps", "unsafe_clearance",
-    "timeout", "stuck_turns", "stuck_steps",
-)
-
-
-def _count_or_off(flag: str, value) -> int | None:
-    """A stuck-trigger count, or 0 / "off" / None to switch that condition off (the paper's rule)."""
-    if value is None or str(value).lower() in ("0", "off", "none"):
-        return None
-    try:
-        return int(value)
-    except ValueError:
-        raise HumaError(f"{flag}: expected a count or 'off', got {value!r}") from None
-
-
 def make_huma_policy(**kw) -> HumaPolicy:
-    """``--policy huma``: build the hybrid from CLI-style keyword settings (all validated first)."""
-    unknown = sorted(set(kw) - set(HUMA_KEYS))
-    if unknown:
-        raise HumaError(f"--policy huma: unknown setting(s) {', '.join(unknown)}; expected {', '.join(HUMA_KEYS)}")
-    from huma.hybrid.reasoners import make_reasoner
-
-    def get(key, default):
-        return default if kw.get(key) is None else kw[key]
-
-    reasoner_name = get("reasoner", "shipped")
-    plan_length = int(get("plan_length", HumaConfig.plan_length))
-    switch = SwitchConfig(
-        theta=float(get("theta", SwitchConfig.theta)),
-        window=int(get("window", SwitchConfig.window)),
-        radius=float(get("radius", SwitchConfig.radius)),
-        comparison=get("comparison", SwitchConfig.comparison),
-    )
-    queue = QueueConfig(
-        recover_steps=kw.get("recover_steps", QueueConfig.recover_steps),
-        unsafe_clearance=float(get("unsafe_clearance", QueueConfig.unsafe_clearance)),
-    )
-    config = HumaConfig(
-        switch=switch,
-        trigger=get("trigger", "psc_w"),
-        trigger_radius=float(get("trigger_radius", 1.0)),
-        plan_length=plan_length,
-        queue=queue,
-        timing=TimingMode.parse(get("timing", "freeze")),
-        latency=LatencyModel.parse(get("latency", "default"), reasoner_name),
-        timeout_s=kw.get("timeout"),
-        stuck_turns=_count_or_off("--stuck-turns", kw.get("stuck_turns", HumaConfig.stuck_turns)),
-        stuck_steps=_count_or_off("--stuck-steps", kw.get("stuck_steps", HumaConfig.stuck_steps)),
-    )
-    fast = policy_entry(get("fast_policy", "rl"))
+    """``--policy huma``: build the hybrid from keyword settings (``HybridSettings``, all validated first)."""
+    settings = huma_settings(kw)
+    config = settings.huma_config()
+    fast = policy_entry(settings.fast_policy)
     if fast.reasoning:
         raise HumaError(f"fast_policy must be a plain policy (rl, astar, orca, teacher), got {fast.name!r}")
-    fast_kw = {k: kw[k] for k in ("checkpoint", "deterministic") if kw.get(k) is not None}
+    given = {"checkpoint": settings.checkpoint, "deterministic": settings.deterministic}
+    fast_kw = {k: v for k, v in given.items() if v is not None}
     if fast_kw and not fast.learned:
         raise HumaError(f"{', '.join(fast_kw)} apply to the rl fast policy only, not {fast.name!r}")
     if fast.learned:
         fast_kw["escape_stuck"] = False  # the hybrid's stuck trigger asks the reasoner instead
-    reasoner = make_reasoner(reasoner_name, kw.get("model"), kw.get("adapter"), kw.get("base_url"), plan_length,
-                             kw.get("modality"), policy="huma")
+    reasoner = settings.build_reasoner("huma")
     return HumaPolicy(make_policy(fast.name, **fast_kw), reasoner, config)

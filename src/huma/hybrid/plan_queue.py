@@ -48,10 +48,14 @@ class DropReason(str, Enum):
 
 @dataclass(frozen=True)
 class QueueConfig:
-    recover_steps: int | None = 2  # None: never drop on recovery (the ``vlm`` policy)
-    unsafe_clearance: float = 0.5  # metres; 0 disables the check
-    stop_radius: float = 0.2  # Falcon's success distance
-    max_turns_in_place: int | None = 36  # None: never drop a plan for spinning
+    recover_steps: int | None = 2
+    """Switch-off steps in a row that drop the plan (None: never, the ``vlm`` policy)."""
+    unsafe_clearance: float = 0.5
+    """Free depth ahead (m) below which a planned FORWARD drops the plan (0: no check)."""
+    stop_radius: float = 0.2
+    """Goal distance (m) beyond which a planned STOP runs as PAUSE (Falcon's success distance)."""
+    max_turns_in_place: int | None = 36
+    """Turns in place in a row after which a planned turn drops the plan (None: never)."""
 
     def __post_init__(self) -> None:
         if self.max_turns_in_place is not None and self.max_turns_in_place < 1:

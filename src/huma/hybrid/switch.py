@@ -39,9 +39,13 @@ class SwitchConfig:
     """PSC_W switch settings (defaults: the paper's θ and r; W is huma's choice)."""
 
     theta: float = 0.8
+    """θ: the reasoner is asked when PSC_W falls below it."""
     window: int = 5
+    """W: the compliance signals PSC_W averages."""
     radius: float = 1.0
+    """r (m): a step complies when the closest human is farther."""
     comparison: str = "lt"
+    """``lt`` (PSC_W < θ, the paper's) or ``le`` (PSC_W ≤ θ)."""
 
     def __post_init__(self) -> None:
         if not 0.0 < self.theta <= 1.0:
