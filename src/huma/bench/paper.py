@@ -27,8 +27,9 @@ from dataclasses import dataclass, field
 
 from huma.bench.run_record import policy_recipe, recipe_hash
 from huma.bench.runner import PolicySpec
-from huma.hybrid.switch import SwitchConfig
+from huma.hybrid.settings import HybridSettings
 from huma.hybrid.timing import PAPER_LATENCY_S
+from huma.policies import policy_entry
 from huma.reasoning.fuse import Modality
 
 METRICS = ("SR", "SPL", "PSC", "H-Coll")
@@ -102,24 +103,25 @@ def _cap(n: int | None, limit: int | None) -> int | None:
     return limit if n is None else min(n, limit)
 
 
+def _learned_kwargs(s: BenchSettings) -> dict:
+    """The fast policy's own settings: a learned one is deterministic, so runs resume reproducibly."""
+    if not policy_entry(s.fast_policy).learned:
+        return {}
+    return {"deterministic": True, **({"checkpoint": s.checkpoint} if s.checkpoint else {})}
+
+
 def _fast_kwargs(s: BenchSettings) -> dict:
-    """The hybrid's fast-policy settings: deterministic RL, so runs resume reproducibly."""
-    if s.fast_policy == "rl":
-        kw = {"deterministic": True}
-        if s.checkpoint:
-            kw["checkpoint"] = s.checkpoint
-        return kw
-    return {"fast_policy": s.fast_policy}
+    """The hybrid's fast-policy settings (the fast policy is named where it is not the default)."""
+    named = {} if s.fast_policy == HybridSettings.fast_policy else {"fast_policy": s.fast_policy}
+    return {**named, **_learned_kwargs(s)}
 
 
 def fast_spec(s: BenchSettings) -> PolicySpec:
-    if s.fast_policy == "rl":
-        return PolicySpec("rl", _fast_kwargs(s), label="rl")
-    return PolicySpec(s.fast_policy, {}, label=s.fast_policy)
+    return PolicySpec(s.fast_policy, _learned_kwargs(s), label=s.fast_policy)
 
 
-# settings equal to the hybrid's defaults are left out, so equal rules share one run
-HUMA_DEFAULTS = {"theta": SwitchConfig.theta, "window": SwitchConfig.window, "plan_length": 8, "timing": "freeze"}
+# the settings the ablations vary: left out where equal to the default, so equal rules share one run
+HUMA_DEFAULTS = {key: getattr(HybridSettings, key) for key in ("theta", "window", "plan_length", "timing")}
 
 
 def huma_spec(s: BenchSettings, label: str, reasoner: dict, **settings) -> PolicySpec:

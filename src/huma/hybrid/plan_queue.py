@@ -36,6 +36,7 @@ import numpy as np
 
 from huma.actions import Action
 from huma.errors import HumaError
+from huma.sim.render import DepthCamera
 
 
 class DropReason(str, Enum):
@@ -47,10 +48,14 @@ class DropReason(str, Enum):
 
 @dataclass(frozen=True)
 class QueueConfig:
-    recover_steps: int | None = 2  # None: never drop on recovery (the ``vlm`` policy)
-    unsafe_clearance: float = 0.5  # metres; 0 disables the check
-    stop_radius: float = 0.2  # Falcon's success distance
-    max_turns_in_place: int | None = 36  # None: never drop a plan for spinning
+    recover_steps: int | None = 2
+    """Switch-off steps in a row that drop the plan (None: never, the ``vlm`` policy)."""
+    unsafe_clearance: float = 0.5
+    """Free depth ahead (m) below which a planned FORWARD drops the plan (0: no check)."""
+    stop_radius: float = 0.2
+    """Goal distance (m) beyond which a planned STOP runs as PAUSE (Falcon's success distance)."""
+    max_turns_in_place: int | None = 36
+    """Turns in place in a row after which a planned turn drops the plan (None: never)."""
 
     def __post_init__(self) -> None:
         if self.max_turns_in_place is not None and self.max_turns_in_place < 1:
@@ -76,7 +81,7 @@ def forward_clearance(depth01: np.ndarray, max_depth: float) -> float:
 class PlanQueue:
     """Holds the current plan; ``next_action`` applies the drop and STOP rules each step."""
 
-    def __init__(self, config: QueueConfig = QueueConfig(), max_depth: float = 10.0):
+    def __init__(self, config: QueueConfig = QueueConfig(), max_depth: float = DepthCamera.max_depth):
         self.config = config
         self.max_depth = max_depth
         self.actions: deque[Action] = deque()
