@@ -83,7 +83,7 @@ def policy_recipe(spec) -> dict:
     if weights:
         recipe["weights"] = weights
     if spec.name == "huma":
-        from huma.hybrid.controller import HumaConfig
+        from huma.hybrid.settings import HumaConfig
 
         recipe["defaults"] = asdict(HumaConfig())
     if spec.name == "rl":

@@ -78,7 +78,7 @@ def add_policy_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--adapter", default=None, help="PEFT LoRA adapter directory")
     p.add_argument("--base-url", default=None, help="OpenAI-compatible server URL")
     p.add_argument("--reasoner-deadline", type=float, default=None, metavar="SECONDS",
-                   help="openai reasoner: wall-clock limit of one call, retries included (default 30); "
+                   help="openai reasoner: wall-clock limit of one call, retries included (default: 30 s); "
                         "a miss is a fallback")
     p.add_argument("--timing", default=None, help=hybrid(f"huma: {' | '.join(m.value for m in TimingMode)}", "timing"))
     p.add_argument("--latency", default=None, help="huma: measured | fixed:SECONDS | default")

@@ -93,8 +93,6 @@ class HybridSettings:
     """PEFT LoRA adapter directory of the reasoner."""
     base_url: str | None = setting(None, flag="--base-url", vlm=True)
     """OpenAI-compatible server URL."""
-    reasoner_deadline: float | None = setting(None, flag="--reasoner-deadline", vlm=True)
-    """Wall-clock limit of one served (openai) call, retries included (None: the backend's 30 s)."""
     timing: str = setting(HumaConfig.timing.value, flag="--timing", vlm=True)
     """How the world moves while the reasoner thinks: freeze, pause or realistic."""
     latency: str = setting("default", flag="--latency", vlm=True)
@@ -129,6 +127,8 @@ class HybridSettings:
     """Stuck trigger: turns in place in a row (0, off or None: off)."""
     stuck_steps: int | str | None = setting(HumaConfig.stuck_steps, flag="--stuck-steps", none_is_off=True)
     """Stuck trigger: steps without getting closer to the goal (0, off or None: off)."""
+    reasoner_deadline: float | None = setting(None, flag="--reasoner-deadline", vlm=True)
+    """Wall-clock limit of one served (openai) call, retries included (None: the backend's 30 s)."""
 
     def switch_config(self) -> SwitchConfig:
         return SwitchConfig(theta=float(self.theta), window=int(self.window), radius=float(self.radius),
