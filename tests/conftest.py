@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from huma.actions import Action
 from huma.sim.episodes import Episode, HumanSpec, save_episodes
 from huma.sim.mapio import write_ros_map
 from huma.sim.scene import Scene
@@ -73,3 +74,19 @@ def room_set(tmp_path):
                               tmp_path / "maps" / "room.yaml")
     episodes = room_episodes(str(yaml_path), 3)
     return yaml_path, save_episodes(episodes, tmp_path / "room.json.gz")
+
+
+class ForwardPolicy:
+    """A policy from outside huma (no ``PolicyBase``): always FORWARD, counting its calls."""
+
+    name = "forward"
+
+    def __init__(self):
+        self.calls = 0
+
+    def reset(self, env_info):
+        self.calls = 0
+
+    def act(self, obs, info):
+        self.calls += 1
+        return Action.FORWARD

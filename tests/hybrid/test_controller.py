@@ -12,6 +12,7 @@ from huma.hybrid.plan_queue import QueueConfig
 from huma.hybrid.vlm_policy import make_vlm_policy
 from huma.reasoning.plan import format_plan, parse_plan
 from huma.reasoning.reasoner import Reasoner, ReasonerError, ReasonerResult
+from tests.conftest import ForwardPolicy as Forward
 
 F, L, R, P, B = Action.FORWARD, Action.LEFT, Action.RIGHT, Action.PAUSE, Action.BACKWARD
 
@@ -31,20 +32,6 @@ class FakeReasoner(Reasoner):
         if self.error:
             raise self.error
         return ReasonerResult(parse_plan(self.text, 8), self.text, self.latency_s, 0, 0, None, self.name)
-
-
-class Forward:
-    name = "forward"
-
-    def __init__(self):
-        self.calls = 0
-
-    def reset(self, env_info):
-        self.calls = 0
-
-    def act(self, obs, info):
-        self.calls += 1
-        return F
 
 
 def obs(d):

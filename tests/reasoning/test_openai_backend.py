@@ -301,14 +301,7 @@ def test_a_missed_deadline_is_a_counted_fallback_of_the_hybrid():
     from huma.actions import Action
     from huma.hybrid.controller import HumaConfig, HumaPolicy
 
-    class Forward:
-        name = "forward"
-
-        def reset(self, env_info):
-            pass
-
-        def act(self, obs, info):
-            return Action.FORWARD
+    from tests.conftest import ForwardPolicy as Forward
 
     server = ScriptedServer(lambda s, conn: s.drip(conn, ok_head(len(PLAN_REPLY)) + PLAN_REPLY))
     try:

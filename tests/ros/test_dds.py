@@ -19,6 +19,7 @@ from huma.actions import Action  # noqa: E402
 from huma.ros import compose  # noqa: E402
 from huma.ros.dds import INSTALL_HINT, SENSOR_QOS, DdsBus, DdsSettings, cyclonedds_config, domain_id_from_env  # noqa: E402
 from huma.ros.msgs import Image, Odometry, PoseArray, PoseStamped, String, Twist  # noqa: E402
+from tests.conftest import ForwardPolicy  # noqa: E402
 from huma.ros.node import NavigationNode, NodeRunner  # noqa: E402
 from huma.ros.settings import NodeConfig  # noqa: E402
 from huma.ros.twist import ActionMap  # noqa: E402
@@ -76,16 +77,6 @@ def test_two_processes_exchange_twist_and_depth_on_loopback():
     assert last.data.view("<f4").reshape(48, 64)[0, 0] == pytest.approx(1.0 + last.header.stamp.to_ns() / 1e8)
 
 
-class Forever:
-    name = "forward"
-
-    def reset(self, env_info):
-        pass
-
-    def act(self, obs, info):
-        return Action.FORWARD
-
-
 def publish_inputs(robot: DdsBus, until: float, period_s: float = 0.05) -> None:
     odom = robot.publisher("/odom", Odometry, SENSOR_QOS)
     humans = robot.publisher("/humans", PoseArray, SENSOR_QOS)
@@ -105,7 +96,7 @@ def test_node_over_dds_drives_then_watchdog_stops_within_the_timeout():
     domain = free_domain()
     settings = DdsSettings(domain_id=domain)
     config = NodeConfig(actions=ActionMap(forward_mps=0.2, forward_m=1.0), stale_timeout_s=0.3)  # 5 s holds
-    node = NavigationNode(Forever(), config)
+    node = NavigationNode(ForwardPolicy(), config)
     runner = NodeRunner(node, DdsBus(settings))
     robot = DdsBus(settings)
     received: list[tuple[float, Twist]] = []
@@ -137,7 +128,7 @@ def test_node_over_dds_drives_then_watchdog_stops_within_the_timeout():
 
 
 def test_slow_policy_never_blocks_the_command_stream():
-    class Slow(Forever):
+    class Slow(ForwardPolicy):
         def act(self, obs, info):
             time.sleep(0.8)
             return Action.FORWARD
