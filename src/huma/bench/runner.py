@@ -131,7 +131,6 @@ def evaluate(
     seed: int = 0,
     shard: tuple[int, int] = (0, 1),
     progress: bool = True,
-    extra_fields: dict | None = None,
     force_new: bool = False,
     options: dict | None = None,
 ) -> list[dict]:
@@ -154,8 +153,7 @@ def evaluate(
         drop_torn_tail(path)
         old = read_rows(path)
         run_record.claim(out_dir, record, bool(old), lambda: _could_be_from(spec, old))
-        rows = _run(spec, episodes, config, path, {r["episode_id"] for r in old}, workers, seed, shard, progress,
-                    extra_fields)
+        rows = _run(spec, episodes, config, path, {r["episode_id"] for r in old}, workers, seed, shard, progress)
     i, n = shard
     wanted = {episodes[k].episode_id for k in range(len(episodes)) if k % n == i}
     return first_per_episode(r for r in rows if r["episode_id"] in wanted)
@@ -180,7 +178,7 @@ def first_per_episode(rows) -> list[dict]:
     return out
 
 
-def _run(spec, episodes, config, path, done, workers, seed, shard, progress, extra_fields) -> list[dict]:
+def _run(spec, episodes, config, path, done, workers, seed, shard, progress) -> list[dict]:
     """Append a row for every episode of the shard not in ``done``; all rows of the file."""
     i, n = shard
     todo = [k for k in range(len(episodes)) if k % n == i and episodes[k].episode_id not in done]
@@ -192,7 +190,6 @@ def _run(spec, episodes, config, path, done, workers, seed, shard, progress, ext
 
         def write(row):
             nonlocal steps
-            row.update(extra_fields or {})
             row["method"] = spec.display
             _append_line(fd, (json.dumps(row) + "\n").encode())
             steps += row["steps"]
