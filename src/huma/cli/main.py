@@ -59,12 +59,13 @@ def add_policy_arguments(p: argparse.ArgumentParser) -> None:
     from huma.hybrid.reasoners import REASONER_NAMES
     from huma.hybrid.settings import HybridSettings
     from huma.hybrid.timing import TimingMode
-    from huma.policies import POLICY_NAMES
+    from huma.policies import POLICIES, POLICY_NAMES
 
     def hybrid(text: str, key: str, note: str = "") -> str:  # a hybrid flag's help, with its default
         return f"{text} (default {getattr(HybridSettings, key)}{note})"
 
-    p.add_argument("--policy", choices=POLICY_NAMES, default="astar")
+    p.add_argument("--policy", choices=POLICY_NAMES, default="astar",
+                   help="; ".join(f"{e.name}: {e.summary}" for e in POLICIES.values()) + " (default astar)")
     p.add_argument("--checkpoint", default=None, help="RL checkpoint (default: the shipped one)")
     p.add_argument("--sample", action="store_true", help="RL: sample actions instead of argmax")
     p.add_argument("--escape-stuck", action=argparse.BooleanOptionalAction, default=None,
