@@ -37,10 +37,12 @@ def test_omitted_flags_pass_no_setting():
 
 def test_each_same_named_flag_reaches_its_setting():
     keys = hybrid_flag_keys()
-    assert keys == ("checkpoint", "reasoner", "model", "adapter", "base_url", "timing", "latency", "theta", "window",
-                    "plan_length", "modality", "stuck_turns", "stuck_steps", "reasoner_deadline")
+    assert keys == ("checkpoint", "reasoner", "model", "adapter", "base_url", "timing", "latency", "lead",
+                    "think_clearance", "theta", "window", "plan_length", "modality", "stuck_turns", "stuck_steps",
+                    "reasoner_deadline")
+    numeric = ("lead", "think_clearance", "theta", "window", "plan_length", "reasoner_deadline")
     args = ["--policy", "huma", "--sample"]
     for key in keys:
-        args += [f"--{key.replace('_', '-')}", "7" if key in ("theta", "window", "plan_length", "reasoner_deadline") else "x"]
+        args += [f"--{key.replace('_', '-')}", "7" if key in numeric else "x"]
     kwargs = policy_spec_from_args(eval_parser().parse_args(args)).kwargs
     assert set(kwargs) == {*keys, "deterministic"} and kwargs["deterministic"] is False

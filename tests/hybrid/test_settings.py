@@ -6,13 +6,15 @@ from huma.reasoning.reasoner import ReasonerConfig
 
 
 def test_key_lists_come_from_the_settings_fields():
-    assert HUMA_KEYS == ("checkpoint", "reasoner", "model", "adapter", "base_url", "timing", "latency", "theta",
+    assert HUMA_KEYS == ("checkpoint", "reasoner", "model", "adapter", "base_url", "timing", "latency", "lead",
+                         "anticipate", "arrival_check", "think_clearance", "theta",
                          "window", "plan_length", "modality", "deterministic", "fast_policy", "trigger",
                          "trigger_radius", "radius", "comparison", "recover_steps", "unsafe_clearance", "timeout",
                          "stuck_turns", "stuck_steps", "reasoner_deadline")
     assert VLM_KEYS == ("reasoner", "model", "adapter", "base_url", "timing", "latency", "plan_length", "modality",
                         "timeout", "reasoner_deadline")
-    assert HUMA_ONLY_KEYS == ("checkpoint", "theta", "window", "deterministic", "stuck_turns", "stuck_steps")
+    assert HUMA_ONLY_KEYS == ("checkpoint", "lead", "think_clearance", "theta", "window", "deterministic",
+                              "stuck_turns", "stuck_steps")
 
 
 def test_default_settings_are_the_default_config():

@@ -100,7 +100,14 @@ def add_policy_arguments(p: argparse.ArgumentParser) -> None:
                    help="openai reasoner: wall-clock limit of one call, retries included (default: 30 s); "
                         "a miss is a fallback")
     p.add_argument("--timing", default=None, help=hybrid(f"huma: {' | '.join(m.value for m in TimingMode)}", "timing"))
-    p.add_argument("--latency", default=None, help="huma: measured | fixed:SECONDS | default")
+    p.add_argument("--latency", default=None,
+                   help="huma: measured | fixed:SECONDS | lognormal:MEDIAN:SIGMA | default (per reasoner)")
+    p.add_argument("--lead", type=float, default=None,
+                   help=hybrid("huma, async timing: seconds beyond the expected latency the forecast looks ahead",
+                               "lead"))
+    p.add_argument("--think-clearance", type=float, default=None,
+                   help=hybrid("huma, async timing: while thinking, a FORWARD this close (m) to a predicted person "
+                               "runs as PAUSE", "think_clearance", "; 0 off"))
     p.add_argument("--theta", type=float, default=None, help=hybrid("huma: PSC_W switch threshold", "theta"))
     p.add_argument("--window", type=int, default=None, help=hybrid("huma: PSC_W window W", "window"))
     p.add_argument("--plan-length", type=int, default=None, help=hybrid("huma/vlm: actions per plan n", "plan_length"))

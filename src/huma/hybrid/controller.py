@@ -20,8 +20,10 @@ Every step (paper section 3):
 How the world moves while the reasoner thinks is the timing mode (``huma.hybrid.timing``):
 ``freeze`` applies the plan at once; ``pause`` emits PAUSE for ceil(L/dt) steps, then the plan;
 ``realistic`` keeps the fast policy's actions for ceil(L/dt) steps, then applies the plan that
-was computed from the request-time observation. All three go through the ordinary episode
-loop (``huma.sim.env.run_episode``), so the environment needs no hook.
+was computed from the request-time observation. ``async`` (huma's deployable mode,
+``huma.hybrid.thinking``) asks early on a forecast, anticipates the arrival step, checks the plan
+when it lands and keeps driving meanwhile. All go through the ordinary episode loop
+(``huma.sim.env.run_episode``), so the environment needs no hook.
 
 Fallbacks: a reasoner exception, an answer slower than ``timeout_s`` (measured wall-clock) or an
 unparseable answer leaves the fast policy in control; the event is counted (``vlm_fallbacks``)
@@ -32,13 +34,16 @@ then hands back, as the paper's deployment fills a short plan from the RL policy
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
 from huma.actions import Action
 from huma.errors import HumaError
 from huma.hybrid.plan_queue import PlanQueue
+from huma.hybrid.inflight import Answer
 from huma.hybrid.settings import HumaConfig, huma_settings
+from huma.hybrid.thinking import AsyncThinking, episode_seed
 from huma.hybrid.timing import TimingMode, latency_steps
 from huma.policies.base import PolicyBase, as_policy, make_policy, policy_entry
 from huma.policies.stuck import StuckConfig, StuckDetector
@@ -50,7 +55,10 @@ from huma.sim.config import StepConfig
 class HumaPolicy(PolicyBase):
     """The hybrid controller (``--policy huma``); also the ``vlm`` policy with an always-on trigger."""
 
-    def __init__(self, fast, reasoner, config: HumaConfig = HumaConfig(), trigger=None, name: str = "huma"):
+    def __init__(self, fast, reasoner, config: HumaConfig = HumaConfig(), trigger=None, name: str = "huma",
+                 threaded: bool = False):
+        """``threaded``: in ``async`` timing, run each reasoner call in a worker thread on the wall
+        clock (the ROS node) instead of delivering it after simulated steps."""
         self.name = name
         self.fast = as_policy(fast)
         self.reasoner = reasoner
@@ -59,6 +67,10 @@ class HumaPolicy(PolicyBase):
         self.queue = PlanQueue(config.queue)
         self.stuck = StuckDetector(StuckConfig(turns=config.stuck_turns, steps=config.stuck_steps))
         self.dt = StepConfig.dt  # the world's control period, read again at each reset
+        self.thinking = None
+        if config.timing is TimingMode.ASYNC:
+            self.thinking = AsyncThinking(reasoner, config.thinking, config.latency, config.switch.radius,
+                                          config.plan_length, threaded=threaded)
         self._reset_episode()
 
     # ------------------------------------------------------------------ episode state
@@ -104,6 +116,8 @@ class HumaPolicy(PolicyBase):
                                 "run the world with rgb=True")
         self.fast.reset(env_info)
         self._reset_episode()
+        if self.thinking is not None:
+            self.thinking.reset(world_config.step if world_config is not None else None, episode_seed(env_info))
 
     # ------------------------------------------------------------------ reasoning
     def _request(self, obs: dict, info: dict) -> None:
@@ -117,17 +131,23 @@ class HumaPolicy(PolicyBase):
         except Exception as exc:  # any reasoner failure is a counted fallback, never fatal
             self._fallback(f"{type(exc).__name__}: {exc}")
             return
-        self.call_seconds.append(result.latency_s)
-        if self.config.timeout_s is not None and result.latency_s > self.config.timeout_s:
-            self._fallback(f"answer took {result.latency_s:.2f} s > timeout {self.config.timeout_s:g} s")
+        if not self._accept(result, result.latency_s):
             return
-        if result.plan.status is PlanStatus.UNPARSEABLE:
-            self._fallback(f"unparseable answer {result.raw_text[:60]!r}")
-            return
-        self.truncated += int(result.plan.status is PlanStatus.TRUNCATED)
         self.pending = tuple(result.plan.actions)
         frozen = self.config.timing is TimingMode.FREEZE
         self.wait = 0 if frozen else latency_steps(self.config.latency.seconds(result.latency_s), self.dt)
+
+    def _accept(self, result, latency_s: float) -> bool:
+        """Count a reasoner answer; False (a counted fallback) when it is too slow or unparseable."""
+        self.call_seconds.append(result.latency_s)
+        if self.config.timeout_s is not None and latency_s > self.config.timeout_s:
+            self._fallback(f"answer took {latency_s:.2f} s > timeout {self.config.timeout_s:g} s")
+            return False
+        if result.plan.status is PlanStatus.UNPARSEABLE:
+            self._fallback(f"unparseable answer {result.raw_text[:60]!r}")
+            return False
+        self.truncated += int(result.plan.status is PlanStatus.TRUNCATED)
+        return True
 
     def _fallback(self, message: str) -> None:
         self.fallbacks += 1
@@ -152,6 +172,8 @@ class HumaPolicy(PolicyBase):
         fast_action = self.fast.act(obs, info)
         self.stuck.observe(float(np.asarray(obs["pointgoal"]).reshape(-1)[0]))
         stuck = self.stuck.stuck
+        if self.thinking is not None:
+            return self._act_async(obs, info, switch_on, stuck, fast_action)
         if self.cooldown:
             self.cooldown -= 1
         elif (switch_on or stuck) and self.pending is None and not self.queue:
@@ -179,6 +201,61 @@ class HumaPolicy(PolicyBase):
             self.cooldown = self.config.plan_length
         return self._emit(fast_action, "rl")
 
+    # ------------------------------------------------------------------ async timing
+    def _act_async(self, obs: dict, info: dict, switch_on: bool, stuck: bool, fast_action: Action) -> Action:
+        """One step of ``async`` timing (``huma.hybrid.thinking``): answers land, requests go out
+        early, the plan runs, or the fast policy drives with the think-time margin."""
+        t = self.thinking
+        queued = tuple(self.queue.actions)
+        people = t.observe(obs, info, queued)
+        needed = switch_on or t.forecast_fires
+        message = t.expire(self.steps)
+        if message is not None:
+            self._fallback(message)
+        for answer in t.collect(self.steps):
+            self._arrived(answer, people)
+        if self.cooldown:
+            self.cooldown -= 1
+        elif (needed or stuck) and t.due(len(self.queue)):
+            if not needed:  # the stuck trigger: fresh counters, no recovery drop
+                self.stuck_calls += 1
+                self.stuck.restart()
+                self.queue.turns_in_place = 0
+            self.calls += 1
+            request_obs = {**obs, "last_action": -1 if self.last_action is None else int(self.last_action)}
+            self.last_request_obs = request_obs
+            t.ask(request_obs, info, self.steps, tuple(self.queue.actions), recovers=needed,
+                  early=needed and not switch_on, wall_s=time.monotonic())
+            for answer in t.collect(self.steps):  # an answer with no latency lands at once
+                self._arrived(answer, people)
+        guard = dict(obs=obs, max_depth=self.queue.max_depth, unsafe_clearance=self.queue.config.unsafe_clearance)
+        planned = self.queue.next_action(obs, needed)
+        if planned is not None:
+            return self._emit(t.guard(planned, people, **guard), self.plan_source)
+        if self.queue.spun:
+            self.queue.spun = False
+            self.cooldown = self.config.plan_length
+        goal_distance = float(np.asarray(obs["pointgoal"]).reshape(-1)[0])
+        action = t.guard(t.keep_moving(fast_action, people, goal_distance, self.queue.config.stop_radius), people,
+                         **guard)
+        if action != fast_action:  # the fast policy's LSTM embeds what was executed
+            self.fast.observe_executed(action)
+        return self._emit(action, "rl")
+
+    def _arrived(self, answer: Answer, people: np.ndarray) -> None:
+        t = self.thinking
+        if answer.error is not None:
+            t.degraded = True
+            self._fallback(answer.error)
+            return
+        if not self._accept(answer.result, answer.latency_s):
+            return
+        t.degraded = False
+        actions = t.arrive(answer, self.steps, people)
+        if actions:
+            self.queue.load(actions, drop_on_recovery=answer.request.recovers)
+            self.plan_source = "vlm" if answer.request.recovers else "stuck"
+
     # ------------------------------------------------------------------ reporting
     def episode_stats(self) -> dict:
         """Per-episode counters merged into each ``episodes.jsonl`` row by ``run_episode``."""
@@ -194,6 +271,8 @@ class HumaPolicy(PolicyBase):
             "plan_drops": dict(self.queue.drops),
             "plan_stops_replaced": self.queue.stops_replaced,
         }
+        if self.thinking is not None:
+            stats.update(self.thinking.stats())
         if self.errors:
             stats["vlm_errors"] = list(self.errors)
         return stats
@@ -201,8 +280,11 @@ class HumaPolicy(PolicyBase):
     def status(self) -> dict:
         """Who is in control (rl; vlm, or stuck for a plan the stuck trigger asked for; wait), PSC_W (None when the trigger has none) and the plan left."""
         psc_w = self.trigger.psc_w
-        return {"mode": self.control.upper(), "psc_w": float(psc_w) if math.isfinite(psc_w) else None,
-                "plan": [a.name for a in self.queue.actions]}
+        status = {"mode": self.control.upper(), "psc_w": float(psc_w) if math.isfinite(psc_w) else None,
+                  "plan": [a.name for a in self.queue.actions]}
+        if self.thinking is not None:
+            status.update(self.thinking.status(self.steps))
+        return status
 
     def caption(self) -> str:
         """Who is in control, PSC_W and the plan left, for the demo video."""

@@ -19,6 +19,7 @@ from huma.errors import HumaError
 from huma.hybrid.plan_queue import QueueConfig
 from huma.hybrid.reasoners import make_reasoner
 from huma.hybrid.switch import DistanceTrigger, PscWindowSwitch, SwitchConfig
+from huma.hybrid.thinking import ThinkingConfig
 from huma.hybrid.timing import LatencyModel, TimingMode
 from huma.policies.stuck import StuckConfig
 from huma.reasoning.plan import DEFAULT_PLAN_LENGTH
@@ -44,7 +45,9 @@ class HumaConfig:
     timing: TimingMode = TimingMode.FREEZE
     """How the world moves while the reasoner thinks."""
     latency: LatencyModel = field(default_factory=LatencyModel)
-    """How long the reasoner thinks, for ``pause`` and ``realistic``."""
+    """How long the reasoner thinks, for ``pause``, ``realistic`` and ``async``."""
+    thinking: ThinkingConfig = field(default_factory=ThinkingConfig)
+    """The ``async`` mode's forecast, arrival check and think-time margin."""
     timeout_s: float | None = None
     """A slower answer is a fallback (None: no timeout)."""
     stuck_turns: int | None = StuckConfig.turns
@@ -94,9 +97,17 @@ class HybridSettings:
     base_url: str | None = setting(None, flag="--base-url", vlm=True)
     """OpenAI-compatible server URL."""
     timing: str = setting(HumaConfig.timing.value, flag="--timing", vlm=True)
-    """How the world moves while the reasoner thinks: freeze, pause or realistic."""
+    """How the world moves while the reasoner thinks: freeze, pause, realistic or async."""
     latency: str = setting("default", flag="--latency", vlm=True)
-    """How long the reasoner thinks: measured, fixed:SECONDS or default (per backend)."""
+    """How long the reasoner thinks: measured, fixed:SECONDS, lognormal:MEDIAN:SIGMA or default (per backend)."""
+    lead: float = setting(ThinkingConfig.lead_s, flag="--lead")
+    """async: seconds beyond the expected latency the forecast trigger looks ahead."""
+    anticipate: bool = setting(ThinkingConfig.anticipate)
+    """async: the request describes the expected arrival step (False: the request-time observation)."""
+    arrival_check: bool = setting(ThinkingConfig.arrival_check)
+    """async: check a plan against the current observation when it arrives."""
+    think_clearance: float = setting(ThinkingConfig.think_clearance, flag="--think-clearance")
+    """async: while thinking, a FORWARD this close (m) to a predicted person runs as PAUSE (0: off)."""
     theta: float = setting(SwitchConfig.theta, flag="--theta")
     """PSC_W switch threshold θ."""
     window: int = setting(SwitchConfig.window, flag="--window")
@@ -149,6 +160,9 @@ class HybridSettings:
             queue=queue,
             timing=TimingMode.parse(self.timing),
             latency=self.latency_model(),
+            thinking=ThinkingConfig(lead_s=float(self.lead), anticipate=_flag("anticipate", self.anticipate),
+                                    arrival_check=_flag("arrival_check", self.arrival_check),
+                                    think_clearance=float(self.think_clearance)),
             timeout_s=self.timeout,
             stuck_turns=_count_or_off("--stuck-turns", self.stuck_turns),
             stuck_steps=_count_or_off("--stuck-steps", self.stuck_steps),
@@ -175,6 +189,18 @@ def _count_or_off(flag: str, value) -> int | None:
         return int(value)
     except ValueError:
         raise HumaError(f"{flag}: expected a count or 'off', got {value!r}") from None
+
+
+def _flag(name: str, value) -> bool:
+    """A boolean setting given as a bool or as true/false text (``--policy-arg anticipate=false``)."""
+    if isinstance(value, bool):
+        return value
+    text = str(value).lower()
+    if text in ("1", "true", "yes", "on"):
+        return True
+    if text in ("0", "false", "no", "off"):
+        return False
+    raise HumaError(f"{name}: expected true or false, got {value!r}")
 
 
 def _given(kw: dict, keys) -> HybridSettings:

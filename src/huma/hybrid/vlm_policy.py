@@ -34,8 +34,9 @@ def make_vlm_policy(**kw):
     """``huma eval --policy vlm``: the reasoner alone (``freeze`` or ``pause`` timing)."""
     settings = vlm_settings(kw)
     timing = TimingMode.parse(settings.timing)
-    if timing is TimingMode.REALISTIC:
-        raise HumaError("--policy vlm: --timing realistic needs a fast policy to drive meanwhile; use freeze or pause")
+    if timing in (TimingMode.REALISTIC, TimingMode.ASYNC):
+        raise HumaError(f"--policy vlm: --timing {timing.value} needs a fast policy to drive meanwhile; "
+                        "use freeze or pause")
     config = HumaConfig(
         plan_length=int(settings.plan_length),
         queue=QueueConfig(recover_steps=None),
