@@ -184,3 +184,16 @@ def test_run_keys_change_when_the_weights_change(tmp_path):
     ckpt.write_bytes(b"retrained weights!")
     assert run.key != before  # retrained weights never reuse the old episodes
     assert Run(PolicySpec("astar"), "val").key == Run(PolicySpec("astar"), "val").key
+
+
+def test_the_latency_sweep_is_identical_serial_and_sharded_and_draws_its_plot(room_set, tmp_path):
+    whole = tmp_path / "whole"
+    assert bench(whole, room_set, "--tables", "latency") == 0
+    table = (whole / "tables" / "latency.csv").read_text()
+    assert table.count("async") == 4 and table.count("freeze") == 1  # one freeze row, four latencies per mode
+    assert (whole / "plots" / "latency.png").stat().st_size > 0
+    for i in (0, 1):
+        assert bench(tmp_path / f"s{i}", room_set, "--tables", "latency", "--shard", f"{i}/2") == 0
+    merged = tmp_path / "merged"
+    assert bench(merged, room_set, "--tables", "latency", "--merge", str(tmp_path / "s0"), str(tmp_path / "s1")) == 0
+    assert (merged / "tables" / "latency.csv").read_text() == table

@@ -259,13 +259,44 @@ def trigger_table(s: BenchSettings) -> Table:
                      "turned in place or 40 steps without getting closer to the goal (docs/hybrid.md)")
 
 
+LATENCY_SWEEP_S = (0.0, 1.0, PAPER_LATENCY_S, 5.0)
+LATENCY_MODES = ("pause", "realistic", "async")
+
+
+def latency_table(s: BenchSettings) -> Table:
+    """SR and H-Coll against a fixed latency for every timing mode (freeze: one row, it ignores
+    the latency), with the teacher reasoner on the ablation episodes and, when the benchmark has
+    one, the shipped reasoner on ``vlm_episodes`` of them. The ``fixed:`` latency is imposed on
+    either reasoner, so the sweep measures the timing modes, not the machine."""
+    reasoners = [("teacher", TEACHER, s.ablation_episodes)]
+    if s.reasoner is not None and s.reasoner != TEACHER:
+        reasoners.append(("shipped", s.reasoner, _cap(s.vlm_episodes, s.ablation_episodes)))
+    rows = []
+    for name, reasoner, n in reasoners:
+        label = "" if name == "teacher" else f" {name}"
+        freeze = huma_spec(s, "huma freeze" + label, reasoner)
+        rows.append(({"reasoner": name, "timing": "freeze", "latency s": "–"}, freeze, n))
+        for latency in LATENCY_SWEEP_S:
+            for mode in LATENCY_MODES:
+                spec = huma_spec(s, f"huma {mode} fixed:{latency:g}{label}", reasoner, timing=mode,
+                                 latency=f"fixed:{latency:g}")
+                rows.append(({"reasoner": name, "timing": mode, "latency s": f"{latency:g}"}, spec, n))
+    runs = tuple((head, Run(spec, s.ablation_set, _cap(n, s.limit), ())) for head, spec, n in rows)
+    return Table("latency", "Latency sweep: SR and H-Coll against the reasoner's latency", runs,
+                 ("reasoner", "timing", "latency s", *METRICS, "VLM calls", "VLM steps %"),
+                 "fixed latencies imposed on the reasoner; freeze ignores the latency; async is huma's deployable "
+                 "mode (docs/hybrid.md, *Async timing*)")
+
+
 ABLATIONS = ("theta", "timing", "modality", "plan_length", "trigger")
+OPT_IN_TABLES = ("latency",)
+"""Tables ``huma bench`` runs only when ``--tables`` names them (the sweep is 26 runs)."""
 
 
 def all_tables(s: BenchSettings, only: tuple[str, ...] | None = None) -> list[Table]:
     makers = {"main": main_table, "route": route_table, "theta": theta_table, "timing": timing_table, "modality": modality_table,
-              "plan_length": plan_length_table, "trigger": trigger_table}
-    tables = [makers[name](s) for name in (only or makers)]
+              "plan_length": plan_length_table, "trigger": trigger_table, "latency": latency_table}
+    tables = [makers[name](s) for name in (only or [m for m in makers if m not in OPT_IN_TABLES])]
     return [t for t in tables if t is not None]
 
 

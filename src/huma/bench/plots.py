@@ -1,4 +1,4 @@
-"""The benchmark's figures (matplotlib, PNG): the θ trade-off and SR by timing mode."""
+"""The benchmark's figures (matplotlib, PNG): the θ trade-off, SR by timing mode, the latency sweep."""
 
 from __future__ import annotations
 
@@ -46,4 +46,28 @@ def plot_timing(rows: list[dict], path: Path) -> Path:
     ax.set_ylabel("%")
     ax.set_title("Time mode during VLM inference")
     ax.legend()
+    return save_figure(fig, path)
+
+
+def plot_latency(rows: list[dict], path: Path) -> Path:
+    """SR and H-Coll against latency, one line per timing mode (freeze flat), one column per reasoner."""
+    reasoners = list(dict.fromkeys(r["reasoner"] for r in rows))
+    fig, axes = plt.subplots(2, len(reasoners), figsize=(4.2 * len(reasoners), 5.4), dpi=120, squeeze=False)
+    for col, reasoner in enumerate(reasoners):
+        mine = [r for r in rows if r["reasoner"] == reasoner]
+        sweep = sorted({float(r["latency s"]) for r in mine if r["latency s"] != "–"})
+        for row, metric in enumerate(("SR", "H-Coll")):
+            ax = axes[row][col]
+            for mode in dict.fromkeys(r["timing"] for r in mine):
+                points = [r for r in mine if r["timing"] == mode and r.get(metric) is not None]
+                if mode == "freeze" and points and sweep:
+                    ax.plot([sweep[0], sweep[-1]], [points[0][metric]] * 2, "k--", label="freeze")
+                    continue
+                points.sort(key=lambda r: float(r["latency s"]))
+                ax.plot([float(r["latency s"]) for r in points], [r[metric] for r in points], "o-", label=mode)
+            ax.set_title(f"{metric}, {reasoner} reasoner", fontsize=9)
+            ax.set_xlabel("latency (s)")
+            ax.set_ylabel("%")
+            ax.grid(alpha=0.3)
+        axes[0][col].legend(fontsize=7)
     return save_figure(fig, path)

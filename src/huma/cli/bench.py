@@ -37,7 +37,7 @@ from huma.bench.tables import csv_table, markdown_table
 from huma.errors import HumaError
 
 DEFAULT_MAPS = Path("..") / "shared" / "data" / "maps"
-TABLE_NAMES = ("main", "route", *paper.ABLATIONS)
+TABLE_NAMES = ("main", "route", *paper.ABLATIONS, *paper.OPT_IN_TABLES)
 MIN_EPISODES_PER_WORKER = 8
 
 
@@ -63,7 +63,9 @@ def register(subparsers) -> None:
     p.add_argument("--base-url", default=None)
     p.add_argument("--reasoner-deadline", type=float, default=None, metavar="SECONDS",
                    help="openai reasoner: wall-clock limit of one call (default 30); a miss is a fallback")
-    p.add_argument("--tables", default=None, help=f"comma-separated subset of {','.join(TABLE_NAMES)}")
+    p.add_argument("--tables", default=None,
+                   help=f"comma-separated subset of {','.join(TABLE_NAMES)} (default: all but "
+                        f"{', '.join(paper.OPT_IN_TABLES)})")
     p.add_argument("--vlm-episodes", type=int, default=None, help="episodes per set for shipped-reasoner rows (50)")
     p.add_argument("--ablation-episodes", type=int, default=None, help="episodes for ablations (150)")
     p.add_argument("--modality-episodes", type=int, default=None, help="episodes for the modality ablation (30)")
@@ -290,7 +292,7 @@ def write_outputs(tables: list[Table], s: BenchSettings, cells: dict, out: Path,
         if t.note:
             parts += [t.note, ""]
     if plots:
-        from huma.bench.plots import plot_theta, plot_timing
+        from huma.bench.plots import plot_latency, plot_theta, plot_timing
 
         (out / "plots").mkdir(exist_ok=True)
         if "theta" in rendered:
@@ -300,6 +302,9 @@ def write_outputs(tables: list[Table], s: BenchSettings, cells: dict, out: Path,
         if "timing" in rendered:
             plot_timing(rendered["timing"], out / "plots" / "timing.png")
             parts += ["![SR by timing mode](plots/timing.png)", ""]
+        if "latency" in rendered:
+            plot_latency(rendered["latency"], out / "plots" / "latency.png")
+            parts += ["![SR and H-Coll against latency](plots/latency.png)", ""]
     text = "\n".join(parts)
     (out / "RESULTS.md").write_text(text)
     return text
