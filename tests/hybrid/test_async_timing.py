@@ -206,3 +206,13 @@ def test_async_runs_whole_episodes_reproducibly_with_its_counters(room_set):
     assert rows[0]["vlm_calls"] >= 1 and sum(rows[0]["plan_arrivals"].values()) >= 1
     for key in ("vlm_early_calls", "answers_ignored", "vlm_expired", "think_holds", "guard_overrides"):
         assert key in rows[0]
+
+
+def test_the_wall_clock_is_a_setting_and_a_bad_clock_or_flag_is_one_line():
+    policy = make_policy("huma", reasoner="teacher", fast_policy="astar", timing="async", clock="wall",
+                         anticipate="false")
+    assert policy.thinking.calls.__class__.__name__ == "ThreadedCalls" and not policy.thinking.config.anticipate
+    with pytest.raises(HumaError, match="clock"):
+        make_policy("huma", reasoner="teacher", fast_policy="astar", timing="async", clock="sundial")
+    with pytest.raises(HumaError, match="anticipate"):
+        make_policy("huma", reasoner="teacher", fast_policy="astar", timing="async", anticipate="maybe")

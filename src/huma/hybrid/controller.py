@@ -42,7 +42,7 @@ from huma.actions import Action
 from huma.errors import HumaError
 from huma.hybrid.plan_queue import PlanQueue
 from huma.hybrid.inflight import Answer
-from huma.hybrid.settings import HumaConfig, huma_settings
+from huma.hybrid.settings import CLOCKS, HumaConfig, huma_settings
 from huma.hybrid.thinking import AsyncThinking, episode_seed
 from huma.hybrid.timing import TimingMode, latency_steps
 from huma.policies.base import PolicyBase, as_policy, make_policy, policy_entry
@@ -317,5 +317,7 @@ def make_huma_policy(**kw) -> HumaPolicy:
         raise HumaError(f"{', '.join(fast_kw)} apply to the rl fast policy only, not {fast.name!r}")
     if fast.learned:
         fast_kw["escape_stuck"] = False  # the hybrid's stuck trigger asks the reasoner instead
+    if settings.clock not in CLOCKS:
+        raise HumaError(f"clock must be one of {', '.join(CLOCKS)}, got {settings.clock!r}")
     reasoner = settings.build_reasoner("huma")
-    return HumaPolicy(make_policy(fast.name, **fast_kw), reasoner, config)
+    return HumaPolicy(make_policy(fast.name, **fast_kw), reasoner, config, threaded=settings.clock == "wall")

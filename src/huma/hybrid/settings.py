@@ -108,6 +108,9 @@ class HybridSettings:
     """async: check a plan against the current observation when it arrives."""
     think_clearance: float = setting(ThinkingConfig.think_clearance, flag="--think-clearance")
     """async: while thinking, a FORWARD this close (m) to a predicted person runs as PAUSE (0: off)."""
+    clock: str = setting("steps")
+    """async: ``steps`` delivers answers after simulated control steps (evaluation, lockstep);
+    ``wall`` runs each call in a worker thread on the wall clock (a robot: ``huma ros run``)."""
     theta: float = setting(SwitchConfig.theta, flag="--theta")
     """PSC_W switch threshold θ."""
     window: int = setting(SwitchConfig.window, flag="--window")
@@ -189,6 +192,9 @@ def _count_or_off(flag: str, value) -> int | None:
         return int(value)
     except ValueError:
         raise HumaError(f"{flag}: expected a count or 'off', got {value!r}") from None
+
+
+CLOCKS = ("steps", "wall")
 
 
 def _flag(name: str, value) -> bool:
