@@ -59,7 +59,7 @@ def scene_obs(goal=(5.0, 0.0), closest=100.0):
 
 
 def test_forecast_trigger_fires_before_the_psc_w_switch_on_a_scripted_approach():
-    thinking = AsyncThinking(ScriptedReasoner(), ThinkingConfig(), LatencyModel(fixed_s=2.425), 1.0, 8)
+    thinking = AsyncThinking(ScriptedReasoner(), ThinkingConfig(), LatencyModel(fixed_s=2.425), 1.0)
     switch = PscWindowSwitch()
     first_forecast = first_switch = None
     for k in range(40):  # a person walks head-on at 1 m/s from 8 m; the robot stands
@@ -128,7 +128,7 @@ def test_the_guard_steps_away_from_a_person_walking_into_the_robot():
 
 
 def test_answers_for_old_requests_duplicates_and_old_episodes_are_counted_and_ignored():
-    thinking = AsyncThinking(ScriptedReasoner(), ThinkingConfig(), LatencyModel(fixed_s=0.5), 1.0, 4)
+    thinking = AsyncThinking(ScriptedReasoner(), ThinkingConfig(), LatencyModel(fixed_s=0.5), 1.0)
     thinking.ask(scene_obs(), scene_info((3.0, 0.0), (0.0, 0.0)), 0, (), True, False, time.monotonic())
     request = thinking.in_flight
     thinking.calls.submit(request, scene_obs(), {})  # the same request answered twice

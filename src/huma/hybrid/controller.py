@@ -70,7 +70,7 @@ class HumaPolicy(PolicyBase):
         self.thinking = None
         if config.timing is TimingMode.ASYNC:
             self.thinking = AsyncThinking(reasoner, config.thinking, config.latency, config.switch.radius,
-                                          config.plan_length, threaded=threaded)
+                                          threaded=threaded)
         self._reset_episode()
 
     # ------------------------------------------------------------------ episode state

@@ -52,20 +52,31 @@ class Answer:
     """The latency the answer took (simulated or real), seconds."""
 
 
-class SteppedCalls:
-    """Answers delivered after the latency model's steps on the simulator's clock."""
+class Calls:
+    """What both carriers share: the reasoner, the latency model and its episode-seeded generator,
+    and the measured call durations (for the ``measured`` model's expected latency)."""
 
     def __init__(self, reasoner: Reasoner, latency: LatencyModel, dt: float):
         self.reasoner = reasoner
         self.latency = latency
         self.dt = dt
         self.measured: list[float] = []
-        self._due: list[tuple[int, Answer]] = []
         self.rng = np.random.default_rng(0)
 
     def reset(self, dt: float, seed: int) -> None:
         self.dt = dt
         self.rng = np.random.default_rng(seed)
+
+
+class SteppedCalls(Calls):
+    """Answers delivered after the latency model's steps on the simulator's clock."""
+
+    def __init__(self, reasoner: Reasoner, latency: LatencyModel, dt: float):
+        super().__init__(reasoner, latency, dt)
+        self._due: list[tuple[int, Answer]] = []
+
+    def reset(self, dt: float, seed: int) -> None:
+        super().reset(dt, seed)
         self._due.clear()
 
     def submit(self, request: Request, obs: dict, info: dict) -> None:
@@ -88,21 +99,13 @@ class SteppedCalls:
         return (step - request.step) * self.dt
 
 
-class ThreadedCalls:
+class ThreadedCalls(Calls):
     """Answers delivered from worker threads on the wall clock (the ROS node, a served model)."""
 
     def __init__(self, reasoner: Reasoner, latency: LatencyModel, dt: float):
-        self.reasoner = reasoner
-        self.latency = latency
-        self.dt = dt
-        self.measured: list[float] = []
+        super().__init__(reasoner, latency, dt)
         self._answers: queue.Queue[Answer] = queue.Queue()
         self._lock = threading.Lock()  # one reasoner call at a time: models are not thread-safe
-        self.rng = np.random.default_rng(0)
-
-    def reset(self, dt: float, seed: int) -> None:
-        self.dt = dt
-        self.rng = np.random.default_rng(seed)
 
     def submit(self, request: Request, obs: dict, info: dict) -> None:
         floor_s = self.latency.seconds(0.0, self.rng)  # fixed or drawn; 0 for measured

@@ -196,12 +196,10 @@ class AsyncThinking:
     otherwise answers land after simulated steps.
     """
 
-    def __init__(self, reasoner, config: ThinkingConfig, latency, radius: float, plan_length: int,
-                 threaded: bool = False):
+    def __init__(self, reasoner, config: ThinkingConfig, latency, radius: float, threaded: bool = False):
         self.config = config
         self.latency = latency
         self.radius = radius
-        self.plan_length = plan_length
         self.step_config = StepConfig()
         self.dt = self.step_config.dt
         carrier = ThreadedCalls if threaded else SteppedCalls
