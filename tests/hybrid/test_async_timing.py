@@ -193,6 +193,9 @@ def test_lognormal_latency_is_seeded_and_fits_measured_calls():
             LatencyModel.parse(bad, "teacher")
     with pytest.raises(HumaError):
         fit_lognormal([1.0])
+    assert LatencyModel.parse("served", "openai") == LatencyModel()  # the real round trip
+    with pytest.raises(HumaError, match="served"):
+        LatencyModel.parse("served", "teacher")
 
 
 def test_async_runs_whole_episodes_reproducibly_with_its_counters(room_set):

@@ -101,7 +101,7 @@ def add_policy_arguments(p: argparse.ArgumentParser) -> None:
                         "a miss is a fallback")
     p.add_argument("--timing", default=None, help=hybrid(f"huma: {' | '.join(m.value for m in TimingMode)}", "timing"))
     p.add_argument("--latency", default=None,
-                   help="huma: measured | fixed:SECONDS | lognormal:MEDIAN:SIGMA | default (per reasoner)")
+                   help="huma: measured | served | fixed:SECONDS | lognormal:MEDIAN:SIGMA | default (per reasoner)")
     p.add_argument("--lead", type=float, default=None,
                    help=hybrid("huma, async timing: seconds beyond the expected latency the forecast looks ahead",
                                "lead"))

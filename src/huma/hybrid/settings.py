@@ -99,7 +99,7 @@ class HybridSettings:
     timing: str = setting(HumaConfig.timing.value, flag="--timing", vlm=True)
     """How the world moves while the reasoner thinks: freeze, pause, realistic or async."""
     latency: str = setting("default", flag="--latency", vlm=True)
-    """How long the reasoner thinks: measured, fixed:SECONDS, lognormal:MEDIAN:SIGMA or default (per backend)."""
+    """How long the reasoner thinks: measured, served, fixed:SECONDS, lognormal:MEDIAN:SIGMA or default (per backend)."""
     lead: float = setting(ThinkingConfig.lead_s, flag="--lead")
     """async: seconds beyond the expected latency the forecast trigger looks ahead."""
     anticipate: bool = setting(ThinkingConfig.anticipate)

@@ -29,7 +29,7 @@ Latency models:
 * ``default`` — per backend (``DEFAULT_LATENCY``): ``measured`` for real models, the paper's
   2.425 s for the instantaneous teacher that stands in for the VLM.
 
-With ``--reasoner openai``, ``measured`` is the served round trip.
+* ``served`` — ``measured`` for ``--reasoner openai`` only: the real round trip to the server.
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ class TimingMode(str, Enum):
             raise HumaError(f"--timing must be one of {', '.join(m.value for m in cls)}, got {text!r}") from None
 
 
-LATENCY_FORMS = "measured, default, fixed:SECONDS or lognormal:MEDIAN:SIGMA"
+LATENCY_FORMS = "measured, served, default, fixed:SECONDS or lognormal:MEDIAN:SIGMA"
 
 
 @dataclass(frozen=True)
@@ -78,9 +78,14 @@ class LatencyModel:
 
     @classmethod
     def parse(cls, text: str, backend: str) -> "LatencyModel":
-        """``measured``, ``fixed:SECONDS``, ``lognormal:MEDIAN:SIGMA`` or ``default`` (resolved for ``backend``)."""
+        """``measured``, ``served``, ``fixed:SECONDS``, ``lognormal:MEDIAN:SIGMA`` or ``default`` (resolved for ``backend``)."""
         if text == "default":
             text = DEFAULT_LATENCY.get(backend, "measured")
+        if text == "served":
+            if backend != "openai":
+                raise HumaError(f"--latency served is the round trip to a served model; it needs --reasoner openai, "
+                                f"not {backend}")
+            return cls()
         if text == "measured":
             return cls()
         head, *values = text.split(":")
