@@ -219,3 +219,54 @@ def test_the_wall_clock_is_a_setting_and_a_bad_clock_or_flag_is_one_line():
         make_policy("huma", reasoner="teacher", fast_policy="astar", timing="async", clock="sundial")
     with pytest.raises(HumaError, match="anticipate"):
         make_policy("huma", reasoner="teacher", fast_policy="astar", timing="async", anticipate="maybe")
+
+
+def test_a_served_model_that_goes_away_mid_episode_degrades_and_recovers():
+    """A real OpenAI-compatible server on 127.0.0.1 is stopped and started again on the same port."""
+    import json
+    from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+    answer = json.dumps({"choices": [{"message": {"content": "[LEFT] [LEFT]"}}],
+                         "usage": {"prompt_tokens": 5, "completion_tokens": 2}}).encode()
+
+    class Handler(BaseHTTPRequestHandler):
+        def do_POST(self):
+            self.rfile.read(int(self.headers["Content-Length"]))
+            self.send_response(200)
+            self.send_header("Content-Type", "application/json")
+            self.send_header("Content-Length", str(len(answer)))
+            self.end_headers()
+            self.wfile.write(answer)
+
+        def log_message(self, *args):
+            pass
+
+    def serve(port=0):
+        server = ThreadingHTTPServer(("127.0.0.1", port), Handler)
+        threading.Thread(target=server.serve_forever, daemon=True).start()
+        return server
+
+    server = serve()
+    port = server.server_address[1]
+    policy = make_policy("huma", reasoner="openai", base_url=f"http://127.0.0.1:{port}/v1", model="fake",
+                         fast_policy="astar", timing="async", latency="served", plan_length=2,
+                         reasoner_deadline=0.3)
+    env = SocialNavEnv(load_episode_set("smoke", limit=1))
+    obs, info = env.reset(options={"episode_index": 0})
+    policy.reset({"episode": env.world.episode, "config": env.config})
+    near = {**obs, "closest_human": np.array([0.5], np.float32)}
+    try:
+        policy.act(near, env.policy_info(info))
+        assert policy.calls == 1 and policy.fallbacks == 0 and not policy.status()["degraded"]
+        server.shutdown()
+        server.server_close()
+        for _ in range(3):  # the answered plan's arrival, then a call to a closed port
+            policy.act(near, env.policy_info(info))
+        assert policy.status()["degraded"] and policy.fallbacks == 1 and policy.control == "rl"
+        server = serve(port)
+        for _ in range(policy.config.plan_length + 1):  # the rest after a fallback, then a call that succeeds
+            policy.act(near, env.policy_info(info))
+        assert not policy.status()["degraded"] and policy.fallbacks == 1 and policy.calls >= 3
+    finally:
+        server.shutdown()
+        server.server_close()
