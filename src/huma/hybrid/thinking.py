@@ -68,7 +68,8 @@ class ThinkingConfig:
     relevance_m: float = 2.0
     """A plan for a person is dropped on arrival when nobody is predicted within this distance (m) over its horizon."""
     contact_m: float = 0.65
-    """On arrival, leading moves that come within this distance (m) of a person are trimmed."""
+    """Near-contact distance (m): leading moves of an arrived plan that come this close to a person are
+    trimmed, and the contact guard replaces an action that would (0: neither)."""
     expiry_s: float | None = None
     """An unanswered request is given up after this long (None: 3 × the expected latency + 5 s)."""
 
