@@ -132,10 +132,10 @@ def _stop_on_signals() -> threading.Event:
 def run_command(args: argparse.Namespace) -> int:
     from huma.ros.node import NavigationNode, NodeRunner
 
+    stop = _stop_on_signals()  # before any DDS entity exists: a peer may signal as soon as it sees one
     config = _node_config(args)
     bus = _bus(args)
     runner = NodeRunner(NavigationNode(_policy(args), config), bus)
-    stop = _stop_on_signals()
     print(f"huma ros run: policy {args.policy}, {config.topics.depth} -> {config.topics.cmd_vel} "
           f"({'TwistStamped' if config.stamped else 'Twist'}, {config.rate_hz:g} Hz); Ctrl-C stops", flush=True)
     try:
