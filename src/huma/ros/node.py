@@ -35,7 +35,12 @@ With ``huma ros sim``, an episode message (``TopicNames.episode``) tells the nod
 simulator episode a goal belongs to; the policy's ``reset`` then gets that ``Episode`` as it does
 in ``run_episode``, so a policy that seeds itself from the episode (the RL policy's stuck escape
 samples from an episode-seeded generator) acts as it does in-process. A robot sends no such
-message and the policy is reset with the goal alone.
+message and the policy is reset with the goal alone. Likewise the people-state message
+(``TopicNames.people_state``, ``huma.ros.people_state``) gives the people's true velocities,
+speeds and remaining paths; when one carries the stamp of the people in use, ``info`` and the
+planners' ``WorldState`` hold those instead of the tracker's finite differences and
+constant-velocity predictions. Once one has arrived, a ``clock="depth"`` decision waits for the
+step's people state as it does for odometry. A robot sends none, and nothing changes.
 
 ``NavigationNode`` is the transport-free core (used directly by bag replay and the tests);
 ``NodeRunner`` connects it to a ``DdsBus`` with its two threads.
@@ -60,6 +65,7 @@ from huma.ros.msgs import (Header, Image, OccupancyGrid, Odometry, Path, PoseArr
                            Twist, TwistStamped, Vector3)
 from huma.ros.observation import (Pose2D, closest_human, decode_depth, goal_position,
                                   human_positions, pointgoal, robot_pose, scene_from_map)
+from huma.ros.people_state import PeopleState, read_people_state
 from huma.ros.route import NodeRoute
 from huma.ros.settings import NodeConfig
 
@@ -120,6 +126,7 @@ class NavigationNode:
         self._scene: Any = None
         self._map_stamp: Optional[int] = None
         self._episode: Any = None
+        self._people_state: Optional[PeopleState] = None
         self._route = NodeRoute(config)
         self._holding_for_route = False
         self._reset_pending = False
@@ -152,12 +159,15 @@ class NavigationNode:
         with self._lock:
             self._halted = True
 
-    def _accept(self, key: str, msg: Any, apply: Callable[[Any, int], None]) -> None:
-        """Order checks, then ``apply``; any problem is reported and the message dropped."""
+    def _accept(self, key: str, msg: Any, apply: Callable[[Any, int], None], stamp: Optional[int] = None) -> None:
+        """Order checks, then ``apply``; any problem is reported and the message dropped.
+
+        ``stamp``: the message's stamp when it has no ``header`` (default: ``msg.header.stamp``).
+        """
         topic = getattr(self.config.topics, key)
         with self._lock:
             try:
-                stamp = msg.header.stamp.to_ns()
+                stamp = msg.header.stamp.to_ns() if stamp is None else stamp
                 if not self._in_order(key, topic, stamp):
                     return
                 apply(msg, stamp)
@@ -265,6 +275,26 @@ class NavigationNode:
             self._episode = episode
             self._acknowledge = True
 
+    def on_people_state(self, msg: String) -> None:
+        """The simulator's people state for one step (``huma.ros.people_state``); kept for the people of its stamp."""
+        try:
+            state = read_people_state(msg, self.config.topics.people_state)
+        except Exception as error:  # a malformed message is reported, never fatal
+            self.report(str(error))
+            return
+        self._accept("people_state", state, lambda m, stamp: setattr(self, "_people_state", m), state.stamp_ns)
+
+    def _privileged_people(self) -> Optional[PeopleState]:
+        """The simulator's people state for the people in use, or None (always on a robot)."""
+        state = self._people_state
+        if state is None or state.stamp_ns != self._last_stamp.get("humans"):
+            return None
+        if len(state.velocities) != len(self._humans):
+            self.report(f"{self.config.topics.people_state}: {len(state.velocities)} people, but the PoseArray of "
+                        f"the same stamp has {len(self._humans)}; ignored")
+            return None
+        return state
+
     def _current_episode(self) -> Any:
         """The simulator episode whose goal is the current goal, or None (always on a robot)."""
         episode = self._episode
@@ -285,7 +315,8 @@ class NavigationNode:
         """With ``clock="depth"``, odometry and people must carry the depth image's stamp (lockstep)."""
         if self.config.clock != "depth":
             return True
-        keys = ["odom"] + (["humans"] if self.config.require_humans else [])
+        keys = (["odom"] + (["humans"] if self.config.require_humans else [])
+                + (["people_state"] if "people_state" in self._last_stamp else []))
         return all(self._last_stamp.get(k, -1) >= self._depth_stamp for k in keys)
 
     def decision_due(self) -> bool:
@@ -306,23 +337,26 @@ class NavigationNode:
             obs = {"depth": self._depth,
                    "pointgoal": pointgoal(self._pose, self._goal),
                    "closest_human": closest_human(self._pose, self._humans)}
+            people = self._privileged_people()
+            velocities = self._human_velocities if people is None else people.velocities
             info = {"robot_position": np.array([self._pose.x, self._pose.y]), "robot_yaw": self._pose.yaw,
                     "goal_position": self._goal.copy(), "human_positions": self._humans.copy(),
-                    "human_velocities": self._human_velocities.copy(), "human_num": len(self._humans)}
+                    "human_velocities": velocities.copy(), "human_num": len(self._humans)}
             if self._scene is not None:
-                info.update(self._map_state(info))
+                info.update(self._map_state(info, people))
             if self.policy.needs_route:
                 reading = self._route.read(self._pose, self._goal, self._depth, self._scene, self._arrival_clock())
                 if reading.vector is not None:
                     obs["route"] = reading.vector
         return obs, info
 
-    def _map_state(self, info: dict) -> dict:
+    def _map_state(self, info: dict, people: Optional[PeopleState]) -> dict:
         """What the planners read: a ``WorldState`` on the known map and the geodesic goal distance.
 
         A robot does not know where people will walk; each path is a constant-velocity prediction
         over ``PREDICTION_S`` (a people tracker's usual motion model), or the current position
-        for someone standing still.
+        for someone standing still. ``people`` (the simulator's people state) replaces those
+        predictions and speeds with the true paths and walking speeds.
         """
         from huma.sim.config import StepConfig, WorldConfig
         from huma.sim.world import WorldState
@@ -332,14 +366,17 @@ class NavigationNode:
                           dt=amap.pause_s)
         robot, goal = info["robot_position"], info["goal_position"]
         geodesic = self._scene.geodesic_distance(robot, goal)
+        positions, velocities = info["human_positions"], info["human_velocities"]
+        if people is None:
+            paths = [np.vstack([p, p + v * PREDICTION_S]) if np.hypot(*v) > 1e-3 else p[None]
+                     for p, v in zip(positions, velocities)]
+            speeds = np.hypot(*velocities.T) if len(positions) else np.zeros(0)
+        else:
+            paths, speeds = [p.copy() for p in people.paths], people.speeds.copy()
         state = WorldState(scene=self._scene, config=WorldConfig(step=step), robot_position=robot,
                            robot_yaw=info["robot_yaw"], robot_velocity=self._robot_velocity.copy(), goal_position=goal,
-                           human_positions=info["human_positions"], human_velocities=info["human_velocities"],
-                           human_paths=[np.vstack([p, p + v * PREDICTION_S]) if np.hypot(*v) > 1e-3 else p[None]
-                                        for p, v in zip(info["human_positions"], info["human_velocities"])],
-                           human_speeds=np.hypot(*info["human_velocities"].T) if len(info["human_positions"])
-                           else np.zeros(0),
-                           time=self.now() / 1e9, steps=self._decisions)
+                           human_positions=positions, human_velocities=velocities, human_paths=paths,
+                           human_speeds=speeds, time=self.now() / 1e9, steps=self._decisions)
         return {"world": state, "geodesic_to_goal": geodesic if math.isfinite(geodesic) else UNREACHABLE_GOAL_M}
 
     def decide(self) -> Optional[Action]:
@@ -474,6 +511,8 @@ class NodeRunner:
         ]
         self.readers.append(bus.subscribe(cfg.topics.episode, String, handler(node.on_episode), RELIABLE_QOS,
                                           node.report))
+        self.readers.append(bus.subscribe(cfg.topics.people_state, String, handler(node.on_people_state),
+                                          RELIABLE_QOS, node.report))
         if cfg.use_map:
             self.readers.append(bus.subscribe(cfg.topics.map, OccupancyGrid, handler(node.on_map), MAP_QOS, node.report))
         if cfg.route_source == "path" and node.policy.needs_route:

@@ -36,6 +36,10 @@ class TopicNames:
     episode: str = "/huma/episode"
     """Simulator only (``huma ros sim``): the episode being run, as ``std_msgs/String`` JSON
     (docs/ros.md, "Simulated time"). A robot never publishes it, and without it nothing changes."""
+    people_state: str = "/huma/people_state"
+    """Simulator only (``huma ros sim``): each step's true people velocities, speeds and remaining
+    paths, as ``std_msgs/String`` JSON (``huma.ros.people_state``), for the privileged planners.
+    A robot never publishes it, and without it nothing changes."""
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,10 @@ Step k is stamped ``k · dt``; the node runs with ``--clock depth --stamped`` an
 ``TwistStamped`` carrying that stamp. The motion is read back from the velocity's sign
 (``motion_action``); a zero command is STOP or PAUSE, told apart by the node's status.
 Before the goal, the episode itself goes out on ``TopicNames.episode`` (simulator only), so the
-node resets its policy with the same ``Episode`` as ``run_episode`` does.
+node resets its policy with the same ``Episode`` as ``run_episode`` does. With each step's
+people, the people's true velocities, speeds and remaining paths go out on
+``TopicNames.people_state`` (simulator only, ``huma.ros.people_state``), so a privileged planner
+in the node sees the ``WorldState`` it sees in-process.
 
 Two timings (``SimRobotConfig.timing``):
 
@@ -42,6 +45,7 @@ from huma.errors import HumaError
 from huma.ros import compose
 from huma.ros.dds import MAP_QOS, RELIABLE_QOS, SENSOR_QOS, DdsBus
 from huma.ros.msgs import Image, OccupancyGrid, Odometry, Path, PoseArray, PoseStamped, String, TwistStamped
+from huma.ros.people_state import people_state_message
 from huma.ros.settings import SIM_TIMINGS, FrameNames, TopicNames
 from huma.ros.twist import motion_action
 from huma.sim.episodes import episode_to_json
@@ -117,6 +121,7 @@ class SimRobot:
         self._writers = {
             "goal": bus.publisher(topics.goal, PoseStamped, RELIABLE_QOS),
             "episode": bus.publisher(topics.episode, String, RELIABLE_QOS),
+            "people_state": bus.publisher(topics.people_state, String, RELIABLE_QOS),
             "humans": bus.publisher(topics.humans, PoseArray, SENSOR_QOS),
             "odom": bus.publisher(topics.odom, Odometry, SENSOR_QOS),
             "depth": bus.publisher(topics.depth, Image, SENSOR_QOS),
@@ -224,6 +229,7 @@ class SimRobot:
     def _publish_sensors(self) -> None:
         messages = sensor_messages(self.env.world, self.stamp_ns, self.config.frames)
         self._write_path()
+        self._writers["people_state"].write(people_state_message(self.env.world.state(), self.stamp_ns))
         for key in ("humans", "odom", "depth"):  # depth last: it triggers the decision
             self._writers[key].write(messages[key])
 
