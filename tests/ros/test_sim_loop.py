@@ -121,9 +121,8 @@ def test_lockstep_rl_episode_equals_in_process_step_by_step(tmp_path):
     expected = run_episode(SocialNavEnv(episodes, make_world_config(), seed=0), in_process, 0)
     rows = run_over_dds(tmp_path, episode_file, node, False, "--timing", "lockstep")
     assert rows[0]["steps"] == expected["steps"] == len(in_process.records)
-    differences = first_differences(in_process.records, node.records)
-    # people's velocities are finite differences of PoseArrays on the node: the one field allowed to differ
-    assert set(differences) <= {"human_velocities"}, differences
+    # people's velocities too: the node has the simulator's own from /huma/people_state
+    assert first_differences(in_process.records, node.records) == {}
 
 
 def test_recorded_episode_replays_to_the_same_actions(tmp_path):
