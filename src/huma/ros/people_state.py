@@ -72,12 +72,12 @@ def read_people_state(msg: String, topic: str = "people_state") -> PeopleState:
         raise InputError(topic, None, "not a JSON object")
     stamp = data.get("stamp_ns")
     if isinstance(stamp, bool) or not isinstance(stamp, int) or stamp < 0:
-        raise InputError(topic, "stamp_ns", "a non-negative integer (ns)", stamp)
+        raise InputError(topic, "stamp_ns", "a non-negative integer (ns)", _short(stamp))
     velocities = _array(data.get("velocities"), "a list of [vx, vy]", 2, topic, "velocities")
     speeds = _array(data.get("speeds"), "a list of speeds", 1, topic, "speeds")
     paths = data.get("paths")
     if not isinstance(paths, list):
-        raise InputError(topic, "paths", "a list of paths", paths)
+        raise InputError(topic, "paths", "a list of paths", _short(paths))
     paths = [_array(p, "a list of [x, y]", 2, topic, f"paths[{i}]") for i, p in enumerate(paths)]
     if any(len(p) == 0 for p in paths):
         raise InputError(topic, "paths", "paths of at least one point (the person's position)")
