@@ -8,6 +8,7 @@ import pytest
 from huma.bench.paper import Run, subsample
 from huma.bench.runner import PolicySpec
 from huma.cli.main import main
+from tests.plan_server import serve_plans
 
 TABLES = ("main", "theta", "timing", "modality", "plan_length", "trigger")
 
@@ -20,29 +21,10 @@ def bench(out, room_set, *extra):
 @pytest.fixture
 def vlm_server():
     """A real OpenAI-compatible HTTP server on 127.0.0.1 that always answers a fixed 8-action plan."""
-    import threading
-    from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-
-    answer = json.dumps({"choices": [{"message": {"content": "[LEFT] [FORWARD] " * 4}}],
-                         "usage": {"prompt_tokens": 50, "completion_tokens": 8}}).encode()
-
-    class Handler(BaseHTTPRequestHandler):
-        def do_POST(self):
-            self.rfile.read(int(self.headers["Content-Length"]))
-            self.send_response(200)
-            self.send_header("Content-Type", "application/json")
-            self.send_header("Content-Length", str(len(answer)))
-            self.end_headers()
-            self.wfile.write(answer)
-
-        def log_message(self, *args):
-            pass
-
-    server = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
+    server = serve_plans("[LEFT] [FORWARD] " * 4)
     yield f"http://127.0.0.1:{server.server_address[1]}/v1"
     server.shutdown()
+    server.server_close()
 
 
 def test_quick_bench_writes_every_table_and_plot(room_set, tmp_path, capsys, vlm_server):

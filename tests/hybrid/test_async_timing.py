@@ -22,6 +22,7 @@ from huma.reasoning.reasoner import Reasoner, ReasonerConfig, ReasonerResult
 from huma.sim.config import StepConfig
 from huma.sim.env import SocialNavEnv, run_episode
 from huma.sim.sets import load_episode_set
+from tests.plan_server import serve_plans
 
 STEP = StepConfig()
 DT = STEP.dt
@@ -223,30 +224,7 @@ def test_the_wall_clock_is_a_setting_and_a_bad_clock_or_flag_is_one_line():
 
 def test_a_served_model_that_goes_away_mid_episode_degrades_and_recovers():
     """A real OpenAI-compatible server on 127.0.0.1 is stopped and started again on the same port."""
-    import json
-    from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-
-    answer = json.dumps({"choices": [{"message": {"content": "[LEFT] [LEFT]"}}],
-                         "usage": {"prompt_tokens": 5, "completion_tokens": 2}}).encode()
-
-    class Handler(BaseHTTPRequestHandler):
-        def do_POST(self):
-            self.rfile.read(int(self.headers["Content-Length"]))
-            self.send_response(200)
-            self.send_header("Content-Type", "application/json")
-            self.send_header("Content-Length", str(len(answer)))
-            self.end_headers()
-            self.wfile.write(answer)
-
-        def log_message(self, *args):
-            pass
-
-    def serve(port=0):
-        server = ThreadingHTTPServer(("127.0.0.1", port), Handler)
-        threading.Thread(target=server.serve_forever, daemon=True).start()
-        return server
-
-    server = serve()
+    server = serve_plans("[LEFT] [LEFT]")
     port = server.server_address[1]
     policy = make_policy("huma", reasoner="openai", base_url=f"http://127.0.0.1:{port}/v1", model="fake",
                          fast_policy="astar", timing="async", latency="served", plan_length=2,
@@ -263,7 +241,7 @@ def test_a_served_model_that_goes_away_mid_episode_degrades_and_recovers():
         for _ in range(3):  # the answered plan's arrival, then a call to a closed port
             policy.act(near, env.policy_info(info))
         assert policy.status()["degraded"] and policy.fallbacks == 1 and policy.control == "rl"
-        server = serve(port)
+        server = serve_plans("[LEFT] [LEFT]", port)
         for _ in range(policy.config.plan_length + 1):  # the rest after a fallback, then a call that succeeds
             policy.act(near, env.policy_info(info))
         assert not policy.status()["degraded"] and policy.fallbacks == 1 and policy.calls >= 3
