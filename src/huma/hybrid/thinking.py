@@ -88,25 +88,12 @@ class ArrivalOutcome(str, Enum):
     DROPPED = "dropped"
 
 
-def step_offset(action: Action, step: StepConfig) -> tuple[float, float]:
-    """(forward m, turn rad) of one action, the robot's kinematics."""
-    if action == Action.FORWARD:
-        return step.forward_m, 0.0
-    if action == Action.BACKWARD:
-        return -step.backward_m, 0.0
-    if action == Action.LEFT:
-        return 0.0, step.turn_rad
-    if action == Action.RIGHT:
-        return 0.0, -step.turn_rad
-    return 0.0, 0.0
-
-
 def robot_track(actions, motion: OdometryMotion, steps: int, step: StepConfig) -> np.ndarray:
     """(steps + 1, 3) [x, y, yaw] in the robot frame: the known ``actions`` first, then the odometry's CTRV."""
     out = np.zeros((steps + 1, 3))
     known = list(actions)[:steps]
     for k, action in enumerate(known):
-        forward, turn = step_offset(action, step)
+        forward, turn = step.motion(action)
         x, y, yaw = out[k]
         out[k + 1] = (x + forward * math.cos(yaw), y + forward * math.sin(yaw), yaw + turn)
     rest = motion.track(steps - len(known))
@@ -124,7 +111,7 @@ def move_clearance(action: Action, people: np.ndarray, step: StepConfig, dt: flo
     """The nearest person distance after ``action`` and one step of constant-velocity people (inf: nobody)."""
     if len(people) == 0:
         return math.inf
-    forward, _ = step_offset(action, step)
+    forward, _ = step.motion(action)
     after = people_at(people, dt) - np.array([forward, 0.0])
     return float(np.linalg.norm(after, axis=1).min())
 
@@ -135,13 +122,13 @@ GUARD_MOVES = (Action.FORWARD, Action.BACKWARD, Action.PAUSE, Action.LEFT, Actio
 def sequence_clearance(first: Action, people: np.ndarray, step: StepConfig, dt: float) -> float:
     """The best two-step clearance starting with ``first``: min over both steps of the nearest
     constant-velocity person, maximised over the second move."""
-    forward, turn = step_offset(first, step)
+    forward, turn = step.motion(first)
     p1 = np.array([forward, 0.0])
     d1 = np.linalg.norm(people_at(people, dt) - p1, axis=1).min()
     people2 = people_at(people, 2 * dt)
     best = -math.inf
     for second in GUARD_MOVES:
-        f2, _ = step_offset(second, step)
+        f2, _ = step.motion(second)
         p2 = p1 + f2 * np.array([math.cos(turn), math.sin(turn)])
         best = max(best, np.linalg.norm(people2 - p2, axis=1).min())
     return float(min(d1, best))

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields, replace
 
+from huma.actions import Action
 from huma.errors import HumaError
 from huma.sim.render import DepthCamera
 
@@ -27,6 +28,12 @@ class StepConfig:
     @property
     def turn_rad(self) -> float:
         return math.radians(self.turn_deg)
+
+    def motion(self, action: Action) -> tuple[float, float]:
+        """(forward m, turn rad, positive to the left) of one action: the robot's kinematics."""
+        return {Action.FORWARD: (self.forward_m, 0.0), Action.BACKWARD: (-self.backward_m, 0.0),
+                Action.LEFT: (0.0, self.turn_rad), Action.RIGHT: (0.0, -self.turn_rad)}.get(Action(int(action)),
+                                                                                               (0.0, 0.0))
 
 
 STEP_PRESETS = {

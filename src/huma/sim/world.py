@@ -166,16 +166,12 @@ class World:
 
     # ------------------------------------------------------------------ dynamics
     def _move_robot(self, action: Action) -> tuple[float, bool]:
-        step = self.config.step
-        if action == Action.LEFT:
-            self.robot_yaw = wrap_angle(self.robot_yaw + step.turn_rad)
+        dist, turn = self.config.step.motion(action)
+        if turn:
+            self.robot_yaw = wrap_angle(self.robot_yaw + turn)
             return 0.0, False
-        if action == Action.RIGHT:
-            self.robot_yaw = wrap_angle(self.robot_yaw - step.turn_rad)
+        if not dist:
             return 0.0, False
-        if action not in (Action.FORWARD, Action.BACKWARD):
-            return 0.0, False
-        dist = step.forward_m if action == Action.FORWARD else -step.backward_m
         start = self.robot_position
         delta = dist * np.array([math.cos(self.robot_yaw), math.sin(self.robot_yaw)])
         s = self.scene
