@@ -23,10 +23,7 @@ import numpy as np
 
 from huma.hybrid.forecast import people_array, people_at
 from huma.reasoning.reasoner import tracked_people
-from huma.sim.world import segment_clear
-
-NO_HUMAN_DISTANCE = 100.0
-"""``closest_human`` when nobody is tracked (the simulator's and the ROS node's value)."""
+from huma.sim.world import NO_HUMAN_DISTANCE, segment_clear
 
 
 def _rotate(points: np.ndarray, angle: float) -> np.ndarray:

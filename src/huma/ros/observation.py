@@ -31,9 +31,7 @@ import numpy as np
 from huma.errors import InputError
 from huma.ros.msgs import Image, OccupancyGrid, Odometry, Path, PoseArray, PoseStamped
 from huma.sim.render import DepthCamera
-
-NO_HUMAN_DISTANCE = 100.0
-"""``closest_human`` when no person is present (the simulator's value)."""
+from huma.sim.world import NO_HUMAN_DISTANCE
 
 
 @dataclass(frozen=True)
