@@ -114,7 +114,7 @@ def bench_latency(config: str, device: str, steps: int = 300) -> float:
 
         def route(k: int) -> np.ndarray:
             position = start + 0.01 * (k % 50) * (goal - start)  # along the straight line towards the goal
-            return route_from_field(field, scene.resolution, scene.origin, goal, position, 0.1 * k)[0]
+            return route_from_field(field, goal, position, 0.1 * k)[0]
     for k in range(20):
         if route is not None:
             obs["route"] = route(k)

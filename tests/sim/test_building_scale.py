@@ -31,10 +31,30 @@ def maze(rows: int = 120, cols: int = 160, seed: int = 0) -> Scene:
 def test_a_windowed_field_is_the_whole_field_where_finite_and_inf_beyond_its_reach(reach):
     scene = maze()
     goal = scene.sample_navigable(np.random.default_rng(1))
-    whole = geodesic.distance_field(scene.navigable, scene.resolution, scene.origin, goal)
+    whole = geodesic.distance_field(scene.navigable, scene.resolution, scene.origin, goal).dense()
     window = geodesic.distance_field(scene.navigable, scene.resolution, scene.origin, goal, reach)
-    assert np.array_equal(window, np.where(whole <= reach, whole, np.inf))  # bit for bit, not within a bound
-    assert np.isfinite(window).sum() > 10
+    assert window.values.size < whole.size
+    assert np.array_equal(window.dense(), np.where(whole <= reach, whole, np.inf))  # bit for bit, not within a bound
+    assert np.isfinite(window.values).sum() > 10
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_an_anchored_field_is_the_whole_field_on_its_ellipse_and_inf_beyond(seed):
+    scene = maze(rows=200, cols=260, seed=seed)
+    rng = np.random.default_rng(seed)
+    goal = scene.sample_navigable(rng)
+    whole = geodesic.distance_field(scene.navigable, scene.resolution, scene.origin, goal).dense()
+    anchor = next(a for a in (scene.sample_navigable(rng) for _ in range(1000)) if 2 < whole[scene.world_to_cell(a)] < 5)
+    rows, cols = scene.shape
+    xs = scene.origin[0] + (np.arange(cols) + 0.5) * scene.resolution
+    ys = scene.origin[1] + (np.arange(rows) + 0.5) * scene.resolution
+    to_anchor = np.hypot(xs[None, :] - anchor[0], ys[:, None] - anchor[1])
+    reach = whole[scene.world_to_cell(anchor)] + 1.5
+    anchored = geodesic.distance_field(scene.navigable, scene.resolution, scene.origin, goal, reach, anchor)
+    assert anchored.values.size < whole.size
+    assert np.array_equal(anchored.dense(), np.where(whole + to_anchor <= reach, whole, np.inf))  # bit for bit
+    assert np.isfinite(anchored.values).sum() > 100
+    assert anchored.sample(*anchor) == geodesic.GeodesicField.whole(whole, scene.resolution, scene.origin).sample(*anchor)
 
 
 def test_the_scene_serves_a_wider_cached_field_and_widens_a_narrow_one():
@@ -43,8 +63,8 @@ def test_the_scene_serves_a_wider_cached_field_and_widens_a_narrow_one():
     narrow = scene.geodesic_field(goal, 1.0)
     assert scene.geodesic_field(goal, 0.5) is narrow
     wide = scene.geodesic_field(goal, 3.0)
-    assert np.isfinite(wide).sum() > np.isfinite(narrow).sum()
-    assert np.array_equal(scene.geodesic_field(goal), scene.geodesic_field(goal, np.inf))
+    assert np.isfinite(wide.values).sum() > np.isfinite(narrow.values).sum()
+    assert np.array_equal(scene.geodesic_field(goal).dense(), scene.geodesic_field(goal, np.inf).dense())
 
 
 def test_the_world_grows_its_goal_field_as_the_robot_walks_away_and_reads_whole_field_values():
@@ -56,8 +76,7 @@ def test_the_world_grows_its_goal_field_as_the_robot_walks_away_and_reads_whole_
     whole = geodesic.distance_field(scene.navigable, scene.resolution, scene.origin, np.array(goal))
     for _ in range(16):  # 4 m away from the goal, up the corridor
         world.step(Action.FORWARD)
-        expected = geodesic.sample_field(whole, scene.resolution, scene.origin[0], scene.origin[1],
-                                         *world.robot_position)
+        expected = whole.sample(*world.robot_position)
         assert world.geodesic_to_goal() == expected
     assert world._field_reach > first_reach
 

@@ -21,7 +21,7 @@ def points(route: np.ndarray) -> np.ndarray:
 
 def field_route(scene: Scene, start, goal, yaw: float):
     goal = np.asarray(goal, float)
-    return route_from_field(scene.geodesic_field(goal), scene.resolution, scene.origin, goal, start, yaw)
+    return route_from_field(scene.geodesic_field(goal), goal, start, yaw)
 
 
 def test_straight_corridor_points_lie_ahead_at_their_distances():

@@ -28,7 +28,7 @@ def lookahead_cells(resolution: float) -> int:
     return max(1, round(LOOKAHEAD_M / resolution))
 
 
-def next_path_point(state, field: np.ndarray | None = None) -> np.ndarray:
+def next_path_point(state, field: geodesic.GeodesicField | None = None) -> np.ndarray:
     """The next point of the robot's shortest path to the goal (world frame).
 
     ``field`` replaces the goal's geodesic field (the teacher's detours around people).
@@ -36,7 +36,7 @@ def next_path_point(state, field: np.ndarray | None = None) -> np.ndarray:
     s = state.scene
     field = goal_field(state) if field is None else field
     x, y, ok = geodesic.next_waypoint(
-        field, s.navigable, s.resolution, s.origin[0], s.origin[1],
+        field.values, field.row0, field.col0, s.navigable, s.resolution, s.origin[0], s.origin[1],
         float(state.robot_position[0]), float(state.robot_position[1]), lookahead_cells(s.resolution),
     )
     near_goal = np.hypot(*(state.goal_position - state.robot_position)) < 1.0
@@ -45,7 +45,7 @@ def next_path_point(state, field: np.ndarray | None = None) -> np.ndarray:
     return np.array([x, y])
 
 
-def goal_field(state) -> np.ndarray:
+def goal_field(state) -> geodesic.GeodesicField:
     """The world's geodesic field to the goal, else the scene's (a state built outside a world)."""
     if state.goal_field is not None:
         return state.goal_field

@@ -113,8 +113,9 @@ class ExplorerPolicy(TeacherPolicy):
             s.height, s.resolution, s.origin[0], s.origin[1], x, y, float(state.robot_yaw),
             math.radians(cam.hfov_deg), cam.width, cam.max_depth, cam.height_m, self._known, self._fresh,
         ) + sense_nearby(s.height, s.resolution, s.origin[0], s.origin[1], x, y, NEARBY_M, self._known, self._fresh)
-        if self._belief is None or (n_new and path_touches(
-            self._belief.geodesic_field(state.goal_position), self._fresh, s.resolution, s.origin[0],
+        belief_field = None if self._belief is None else self._belief.geodesic_field(state.goal_position)
+        if belief_field is None or (n_new and path_touches(
+            belief_field.values, belief_field.row0, belief_field.col0, self._fresh, s.resolution, s.origin[0],
             s.origin[1], x, y, s.robot_radius + s.resolution, PATH_CHECK_CELLS,
         )):
             height = np.where(self._known, s.height, 0.0)

@@ -214,7 +214,7 @@ class TeacherPolicy(AStarPolicy):
         return replace(state, human_positions=state.human_positions[keep], human_velocities=state.human_velocities[keep],
                        human_paths=paths, human_speeds=speeds)
 
-    def _detour_field(self, state) -> np.ndarray | None:
+    def _detour_field(self, state) -> geodesic.GeodesicField | None:
         """The goal field with nearby people blocked, or None when that cuts off the goal."""
         s = state.scene
         humans = state.human_positions
@@ -228,10 +228,9 @@ class TeacherPolicy(AStarPolicy):
         for h in near:
             blocked |= (xs[None, :] - h[0]) ** 2 + (ys[:, None] - h[1]) ** 2 < self.config.detour_radius**2
         field = geodesic.distance_field(s.navigable & ~blocked, s.resolution, s.origin, state.goal_position)
-        here = geodesic.sample_field(field, s.resolution, s.origin[0], s.origin[1], *state.robot_position)
-        return field if np.isfinite(here) else None
+        return field if np.isfinite(field.sample(*state.robot_position)) else None
 
-    def _goal_field(self, state, geo_now: float) -> np.ndarray | None:
+    def _goal_field(self, state, geo_now: float) -> geodesic.GeodesicField | None:
         """Track progress; switch to a detour field after a stall (None: the plain goal field)."""
         if geo_now < self._best - 0.05:
             self._best, self._stall = geo_now, 0
@@ -249,11 +248,11 @@ class TeacherPolicy(AStarPolicy):
             return self._detour
         return None
 
-    def scores(self, state, seqs: np.ndarray, field: np.ndarray | None = None) -> np.ndarray:
+    def scores(self, state, seqs: np.ndarray, field: geodesic.GeodesicField | None = None) -> np.ndarray:
         """Each sequence's cost (the module docstring's formula)."""
         return self.scores_and_arrivals(state, seqs, field)[0]
 
-    def scores_and_arrivals(self, state, seqs: np.ndarray, field: np.ndarray | None = None
+    def scores_and_arrivals(self, state, seqs: np.ndarray, field: geodesic.GeodesicField | None = None
                             ) -> tuple[np.ndarray, np.ndarray]:
         """Each sequence's cost, and how many of its actions come before it arrives within
         0.9 · success distance of the goal (the horizon when it does not)."""
@@ -267,7 +266,7 @@ class TeacherPolicy(AStarPolicy):
         )
         field = goal_field(state) if field is None else field
         n_seq, horizon = seqs.shape
-        geo = geodesic.sample_field_many(field, s.resolution, s.origin[0], s.origin[1], pos.reshape(-1, 2))
+        geo = field.sample_many(pos.reshape(-1, 2))
         geo = np.where(np.isfinite(geo), geo, 100.0).reshape(n_seq, horizon)
         arrived = np.maximum.accumulate(geo < cfg.success_distance * 0.9, axis=1)
         geo = np.where(arrived, 0.0, geo)
@@ -293,14 +292,13 @@ class TeacherPolicy(AStarPolicy):
             return 0.02
         return c.collision_margin + c.margin_growth * np.arange(horizon)
 
-    def plan(self, state, n: int, field: np.ndarray | None = None, previous: Action | None = None) -> list[Action]:
+    def plan(self, state, n: int, field: geodesic.GeodesicField | None = None,
+             previous: Action | None = None) -> list[Action]:
         """The first ``n`` actions of the chosen sequence (STOP first when at the goal).
 
         ``previous``: the robot's last action, kept when it is a near-tie (module docstring).
         """
-        s = state.scene
-        goal_geo = geodesic.sample_field(goal_field(state), s.resolution, s.origin[0], s.origin[1],
-                                         *state.robot_position)
+        goal_geo = goal_field(state).sample(*state.robot_position)
         if goal_geo <= self.stop_distance:
             return [Action.STOP] * n
         seqs = self.seqs

@@ -106,8 +106,7 @@ class NodeRoute:
             xmin, xmax, ymin, ymax = scene.extent
             return RouteReading(None, f"no route: the goal ({goal[0]:.2f}, {goal[1]:.2f}) is off the map "
                                       f"(x {xmin:.2f}..{xmax:.2f}, y {ymin:.2f}..{ymax:.2f})")
-        vector, ok = route_from_field(scene.geodesic_field(goal), scene.resolution, scene.origin, goal,
-                                      (pose.x, pose.y), pose.yaw)
+        vector, ok = route_from_field(scene.geodesic_field(goal), goal, (pose.x, pose.y), pose.yaw)
         if not ok:
             return RouteReading(None, "no route: the goal is unreachable from the robot on the map")
         return RouteReading(vector, "ok")

@@ -111,19 +111,20 @@ class EpisodeGenerator:
             # a field reaching 1 m past the range is exact up to it and says whether the scene is
             # small (its farthest cell within the range) as the whole field would
             field = s.geodesic_field(start, hi + 1.0)
-            finite = field[np.isfinite(field) & s.navigable]
+            values, navigable = field.values, s.navigable[field.window]
+            finite = values[np.isfinite(values) & navigable]
             if len(finite) < 10:
                 continue
             top = float(finite.max())
             longest = max(longest, top)
             small = top <= hi and self.config.shrink_small_scenes
             lo_e, hi_e = (0.2 * top, 0.8 * top) if small else (lo, hi)
-            ok = np.argwhere(s.navigable & (field >= lo_e) & (field <= hi_e))
+            ok = np.argwhere(navigable & (values >= lo_e) & (values <= hi_e))
             if len(ok) == 0:
                 continue
-            i, j = ok[rng.integers(len(ok))]
-            goal = s.cell_to_world(i, j)
-            return start, goal, float(field[i, j])
+            k, l = ok[rng.integers(len(ok))]
+            goal = s.cell_to_world(field.row0 + k, field.col0 + l)
+            return start, goal, float(values[k, l])
         why = f"the longest geodesic distance found on its navigable area is {longest:.1f} m"
         islands = s.island_count()
         if islands > 1:
@@ -286,7 +287,9 @@ def check_episode(scene: Scene, episode: Episode, source: str = "episode") -> No
         raise InputError(src, "start_position", f"on the navigable area of {scene.name}", episode.start_position)
     if not scene.is_navigable(episode.goal_position):
         raise InputError(src, "goals[0].position", f"on the navigable area of {scene.name}", episode.goal_position)
-    if not np.isfinite(scene.geodesic_distance(episode.start_position, episode.goal_position)):
+    from huma.sim.world import reachable
+
+    if not reachable(scene, episode):
         raise InputError(src, "goals[0].position", "reachable from start_position", episode.goal_position)
     for i, h in enumerate(episode.humans):
         if not scene.is_navigable(h.start, scene.free):

@@ -5,8 +5,9 @@ navmesh is a 5 cm grid, and distances come from two tools:
 
 * ``distance_field``: a scikit-fmm fast-marching field from a goal point, sub-cell accurate
   (the zero level set is a small circle around the goal, so the field is the Euclidean distance
-  near the goal and the geodesic distance elsewhere). One field per episode goal gives O(1)
-  look-ups for SPL, success and the reward.
+  near the goal and the geodesic distance elsewhere), on the window of the grid it needs
+  (``GeodesicField``). One field per episode goal gives O(1) look-ups for SPL, success and the
+  reward.
 * ``grid_path``: an 8-connected A* with octile costs, then line-of-sight string pulling, which
   gives near-geometric polyline paths (path corners, like navmesh paths) for the A* baseline and
   the humans' waypoint walking.
@@ -15,6 +16,8 @@ navmesh is a 5 cm grid, and distances come from two tools:
 from __future__ import annotations
 
 import heapq
+import math
+from dataclasses import dataclass
 
 import numpy as np
 import skfmm
@@ -23,10 +26,17 @@ from numba import njit
 UNREACHABLE = np.inf
 
 
+ANCHOR_SLACK_CELLS = 40
+"""How many cells beyond an anchored field's exact region (``distance_field``) the march still
+runs, so that the fast-marching stencil near that region's rim sees the neighbours the whole map's
+march sees. Measured on 21 episodes of a 2000 x 2000-cell building: 20 cells left differences of
+1e-13 m, 40 none (tests/sim/test_building_scale.py checks bit equality)."""
+
+
 def distance_field(
     free: np.ndarray, resolution: float, origin: tuple[float, float], goal_xy: np.ndarray,
-    reach: float = np.inf,
-) -> np.ndarray:
+    reach: float = np.inf, anchor_xy: np.ndarray | None = None,
+) -> "GeodesicField":
     """Geodesic distance (m) from ``goal_xy`` to the centre of every cell of ``free``.
 
     Cells that are not free, or not connected to the goal, hold ``inf``. With a finite ``reach``
@@ -34,71 +44,195 @@ def distance_field(
     values of the unbounded field: a path no longer than ``reach`` stays within ``reach`` of the
     goal in Euclidean terms, so the march runs on that square window only and stops at ``reach``
     (scikit-fmm's narrow band); the cell coordinates are those of the whole grid, so the window's
-    arithmetic, and so its values, are bit for bit the whole grid's (tests/sim/test_geodesic.py).
+    arithmetic, and so its values, are bit for bit the whole grid's (tests/sim/test_building_scale.py).
+
+    With an ``anchor_xy`` as well (an episode's start), only cells ``x`` with
+    ``geodesic(goal, x) + |x - anchor| <= reach`` are finite: the cells of every path from the goal
+    to the anchor at most ``reach`` long. Every shortest path from the goal to such a cell stays
+    among such cells (for ``y`` on it, ``geodesic(goal, y) + |y - anchor|`` is at most ``x``'s), so
+    the march runs inside the ellipse ``|x - goal| + |x - anchor| <= reach`` (plus
+    ``ANCHOR_SLACK_CELLS``) only: about a fifth of the disc's cells for a typical episode.
+
+    The result holds the window only (``GeodesicField``): a new field on a building-scale map
+    neither allocates nor fills the whole grid.
     """
     rows, cols = free.shape
-    out = np.full(free.shape, UNREACHABLE)
-    window = _reach_window(free.shape, resolution, origin, goal_xy, reach)
+    empty = GeodesicField(np.full((0, 0), UNREACHABLE), 0, 0, free.shape, resolution, origin)
+    slack = ANCHOR_SLACK_CELLS * resolution if anchor_xy is not None else 0.0
+    window = _reach_window(free.shape, resolution, origin, goal_xy, reach, anchor_xy, slack)
     if window is None:
-        return out
+        return empty
     (lo_i, hi_i), (lo_j, hi_j) = window
-    ys = origin[1] + (np.arange(rows) + 0.5) * resolution
-    xs = origin[0] + (np.arange(cols) + 0.5) * resolution
-    euclid = np.hypot(xs[None, lo_j:hi_j] - goal_xy[0], ys[lo_i:hi_i, None] - goal_xy[1])
-    sub = free[lo_i:hi_i, lo_j:hi_j]
+    anchored = anchor_xy is not None and np.isfinite(reach)
+    ax, ay = (float(anchor_xy[0]), float(anchor_xy[1])) if anchored else (0.0, 0.0)
     seed_radius = 0.75 * resolution
-    phi = np.ma.MaskedArray(euclid - seed_radius, mask=~sub)
-    if not (phi < 0).any():
-        return out  # the goal cell itself is blocked: no field
+    phi, blocked, euclid, to_anchor, seeded = _march_inputs(
+        free, lo_i, hi_i, lo_j, hi_j, float(origin[0]), float(origin[1]), float(resolution),
+        float(goal_xy[0]), float(goal_xy[1]), anchored, ax, ay, float(reach) + slack, seed_radius)
+    if not seeded:
+        return empty  # the goal cell itself is blocked: no field
     narrow = {} if not np.isfinite(reach) else {"narrow": float(reach)}
     try:
-        field = skfmm.distance(phi, dx=resolution, order=2, **narrow)
+        field = skfmm.distance(np.ma.MaskedArray(phi, mask=blocked), dx=resolution, order=2, **narrow)
     except ValueError:
-        return out
-    values = np.asarray(np.ma.filled(field, np.inf), dtype=np.float64) + seed_radius
-    inside = euclid < seed_radius
-    values[inside & sub] = euclid[inside & sub]
-    if np.isfinite(reach):
-        values[values > reach] = UNREACHABLE  # the narrow band's rim: never a finite value beyond reach
-    out[lo_i:hi_i, lo_j:hi_j] = values
-    return out
+        return empty
+    values = np.ascontiguousarray(np.ma.filled(field, np.inf), dtype=np.float64)
+    _march_outputs(values, blocked, euclid, to_anchor, anchored, seed_radius, float(reach))
+    return GeodesicField(values, lo_i, lo_j, free.shape, resolution, origin)
 
 
-def _reach_window(shape, resolution, origin, goal_xy, reach):
-    """Row and column ranges of the cells within ``reach`` (m, plus the stencil's cells) of the goal:
-    the whole grid for an infinite reach, None when no cell is that close."""
+@njit(cache=True)
+def _march_inputs(free, lo_i, hi_i, lo_j, hi_j, ox, oy, res, gx, gy, anchored, ax, ay, limit, seed_radius):
+    """``distance_field``'s level set on its window: ``phi`` (distance to the goal less the seed
+    radius), the cells the march may not enter (not free, or outside the anchor's ellipse
+    ``|x - goal| + |x - anchor| <= limit``), the distances to the goal and to the anchor, and
+    whether any free cell lies inside the seed."""
+    h, w = hi_i - lo_i, hi_j - lo_j
+    phi = np.empty((h, w))
+    blocked = np.empty((h, w), dtype=np.bool_)
+    euclid = np.empty((h, w))
+    to_anchor = np.empty((h, w) if anchored else (0, 0))
+    seeded = False
+    for k in range(h):
+        y = oy + (lo_i + k + 0.5) * res
+        for l in range(w):
+            x = ox + (lo_j + l + 0.5) * res
+            e = math.hypot(x - gx, y - gy)
+            euclid[k, l] = e
+            phi[k, l] = e - seed_radius
+            out = not free[lo_i + k, lo_j + l]
+            if anchored:
+                a = math.hypot(x - ax, y - ay)
+                to_anchor[k, l] = a
+                out = out or not (e + a <= limit)
+            blocked[k, l] = out
+            if not out and e - seed_radius < 0:
+                seeded = True
+    return phi, blocked, euclid, to_anchor, seeded
+
+
+@njit(cache=True)
+def _march_outputs(values, blocked, euclid, to_anchor, anchored, seed_radius, reach):
+    """The marched values in place: plus the seed radius, the exact distance inside the seed, and
+    +inf past ``reach`` (the narrow band's rim) or past the anchor's ellipse."""
+    h, w = values.shape
+    for k in range(h):
+        for l in range(w):
+            v = values[k, l] + seed_radius
+            if not blocked[k, l] and euclid[k, l] < seed_radius:
+                v = euclid[k, l]
+            if v > reach or (anchored and v + to_anchor[k, l] > reach):
+                v = np.inf
+            values[k, l] = v
+
+
+def _reach_window(shape, resolution, origin, goal_xy, reach, anchor_xy=None, slack=0.0):
+    """Row and column ranges of the cells within ``reach`` (m, plus the stencil's cells) of the goal,
+    or, with an anchor, of the ellipse ``|x - goal| + |x - anchor| <= reach + slack``: the whole grid
+    for an infinite reach, None when no cell is that close."""
     rows, cols = shape
     if not np.isfinite(reach):
         return (0, rows), (0, cols)
-    half = reach / resolution + 3
-    fi = (goal_xy[1] - origin[1]) / resolution
-    fj = (goal_xy[0] - origin[0]) / resolution
-    lo_i, hi_i = max(int(np.floor(fi - half)), 0), min(int(np.ceil(fi + half)) + 1, rows)
-    lo_j, hi_j = max(int(np.floor(fj - half)), 0), min(int(np.ceil(fj + half)) + 1, cols)
+    centre = np.asarray(goal_xy, dtype=float)
+    half_x = half_y = reach
+    if anchor_xy is not None:
+        a = np.asarray(anchor_xy, dtype=float)
+        major = (reach + slack) / 2  # semi-axes of the ellipse with foci goal and anchor
+        focal = float(np.hypot(*(a - centre))) / 2
+        if major <= focal:
+            return None  # the anchor is farther than reach from the goal in a straight line
+        minor = np.sqrt(major**2 - focal**2)
+        u = (a - centre) / (2 * focal) if focal > 0 else np.array([1.0, 0.0])
+        half_x = float(np.hypot(major * u[0], minor * u[1]))
+        half_y = float(np.hypot(major * u[1], minor * u[0]))
+        centre = (centre + a) / 2
+    fi = (centre[1] - origin[1]) / resolution
+    fj = (centre[0] - origin[0]) / resolution
+    hi_, hj = half_y / resolution + 3, half_x / resolution + 3
+    lo_i, hi_i = max(int(np.floor(fi - hi_)), 0), min(int(np.ceil(fi + hi_)) + 1, rows)
+    lo_j, hi_j = max(int(np.floor(fj - hj)), 0), min(int(np.ceil(fj + hj)) + 1, cols)
     if lo_i >= hi_i or lo_j >= hi_j:
         return None
     return (lo_i, hi_i), (lo_j, hi_j)
 
 
+@dataclass(frozen=True, eq=False)
+class GeodesicField:
+    """Geodesic distances (m) to one goal on a window of a grid: +inf outside the window.
+
+    ``values[k, l]`` is the distance at grid cell ``(row0 + k, col0 + l)``. Positions map to
+    cells with the whole grid's ``origin`` and ``resolution``, so every read gives what the whole
+    grid's field gives, bit for bit (``distance_field``).
+    """
+
+    values: np.ndarray
+    row0: int
+    col0: int
+    shape: tuple[int, int]
+    """The whole grid's (rows, cols)."""
+    resolution: float
+    origin: tuple[float, float]
+
+    @classmethod
+    def whole(cls, values: np.ndarray, resolution: float, origin) -> "GeodesicField":
+        """A field given on every cell of its grid."""
+        return cls(values, 0, 0, values.shape, resolution, (float(origin[0]), float(origin[1])))
+
+    @property
+    def window(self) -> tuple[slice, slice]:
+        """The grid rows and columns ``values`` covers."""
+        return (slice(self.row0, self.row0 + self.values.shape[0]),
+                slice(self.col0, self.col0 + self.values.shape[1]))
+
+    @property
+    def nbytes(self) -> int:
+        return self.values.nbytes
+
+    def sample(self, x: float, y: float) -> float:
+        """The distance at a world point (bilinear over finite cells; +inf off the field)."""
+        return sample_field(self.values, self.row0, self.col0, self.resolution, self.origin[0], self.origin[1],
+                            float(x), float(y))
+
+    def sample_many(self, points: np.ndarray) -> np.ndarray:
+        """``sample`` at each of ``points`` (N, 2)."""
+        return sample_field_many(self.values, self.row0, self.col0, self.resolution, self.origin[0],
+                                 self.origin[1], np.ascontiguousarray(points, dtype=np.float64))
+
+    def at(self, i: int, j: int) -> float:
+        """The value of grid cell (i, j)."""
+        return float(field_value(self.values, self.row0, self.col0, int(i), int(j)))
+
+    def dense(self) -> np.ndarray:
+        """The field on the whole grid (tests and pictures; a building-scale grid is large)."""
+        out = np.full(self.shape, UNREACHABLE)
+        out[self.window] = self.values
+        return out
+
+
 @njit(cache=True)
-def sample_field(field: np.ndarray, resolution: float, ox: float, oy: float, x: float, y: float) -> float:
-    """Bilinear interpolation of a cell-centred field, ignoring non-finite neighbours."""
+def field_value(values: np.ndarray, row0: int, col0: int, i: int, j: int) -> float:
+    """A windowed field's value at grid cell (i, j): +inf outside the window."""
+    k, l = i - row0, j - col0
+    if k < 0 or l < 0 or k >= values.shape[0] or l >= values.shape[1]:
+        return np.inf
+    return values[k, l]
+
+
+@njit(cache=True)
+def sample_field(values: np.ndarray, row0: int, col0: int, resolution: float, ox: float, oy: float,
+                 x: float, y: float) -> float:
+    """Bilinear interpolation of a cell-centred windowed field, ignoring non-finite neighbours."""
     fx = (x - ox) / resolution - 0.5
     fy = (y - oy) / resolution - 0.5
     j0 = int(np.floor(fx))
     i0 = int(np.floor(fy))
     tx = fx - j0
     ty = fy - i0
-    rows, cols = field.shape
     acc = 0.0
     wsum = 0.0
     for di in range(2):
         for dj in range(2):
-            i = i0 + di
-            j = j0 + dj
-            if i < 0 or j < 0 or i >= rows or j >= cols:
-                continue
-            v = field[i, j]
+            v = field_value(values, row0, col0, i0 + di, j0 + dj)
             if not np.isfinite(v):
                 continue
             w = (tx if dj == 1 else 1.0 - tx) * (ty if di == 1 else 1.0 - ty)
@@ -254,42 +388,43 @@ def path_length(points: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def lowest_neighbour(field, i, j, limit):
-    """The 8-neighbour of (i, j) with the lowest field value below ``limit``, else (i, j)."""
-    rows, cols = field.shape
+def lowest_neighbour(values, row0, col0, i, j, limit):
+    """The 8-neighbour of grid cell (i, j) with the lowest windowed-field value below ``limit``,
+    else (i, j)."""
     bi, bj, v = i, j, limit
     for di in range(-1, 2):
         for dj in range(-1, 2):
             ni, nj = i + di, j + dj
-            if 0 <= ni < rows and 0 <= nj < cols and field[ni, nj] < v:
-                v = field[ni, nj]
+            here = field_value(values, row0, col0, ni, nj)
+            if here < v:
+                v = here
                 bi, bj = ni, nj
     return bi, bj
 
 
 @njit(cache=True)
-def next_waypoint(field, free, resolution, ox, oy, x, y, lookahead_cells):
-    """The farthest point, visible from (x, y), on the steepest-descent path of ``field``.
+def next_waypoint(values, row0, col0, free, resolution, ox, oy, x, y, lookahead_cells):
+    """The farthest point, visible from (x, y), on the steepest-descent path of a windowed field.
 
     This plays the role of Falcon's ``oracle_shortest_path_sensor`` (the next navmesh path
     point): descend the fast-marching field greedily over 8 neighbours for up to
     ``lookahead_cells`` cells, then keep the last descent cell with line of sight.
     Returns (wx, wy, ok).
     """
-    rows, cols = field.shape
+    rows, cols = free.shape
     j = int(np.floor((x - ox) / resolution))
     i = int(np.floor((y - oy) / resolution))
     if i < 0 or j < 0 or i >= rows or j >= cols:
         return x, y, False
-    if not np.isfinite(field[i, j]):
+    if not np.isfinite(field_value(values, row0, col0, i, j)):
         # standing on a blocked cell (grid rounding at a wall): start from the best neighbour
-        i, j = lowest_neighbour(field, i, j, np.inf)
-        if not np.isfinite(field[i, j]):
+        i, j = lowest_neighbour(values, row0, col0, i, j, np.inf)
+        if not np.isfinite(field_value(values, row0, col0, i, j)):
             return x, y, False
     ci, cj = i, j
     best_i, best_j = i, j
     for _ in range(lookahead_cells):
-        ni, nj = lowest_neighbour(field, ci, cj, field[ci, cj])
+        ni, nj = lowest_neighbour(values, row0, col0, ci, cj, field_value(values, row0, col0, ci, cj))
         if ni == ci and nj == cj:
             break
         ci, cj = ni, nj
@@ -300,9 +435,10 @@ def next_waypoint(field, free, resolution, ox, oy, x, y, lookahead_cells):
 
 
 @njit(cache=True)
-def sample_field_many(field: np.ndarray, resolution: float, ox: float, oy: float, points: np.ndarray) -> np.ndarray:
+def sample_field_many(values: np.ndarray, row0: int, col0: int, resolution: float, ox: float, oy: float,
+                      points: np.ndarray) -> np.ndarray:
     """``sample_field`` at each of ``points`` (N, 2)."""
     out = np.empty(points.shape[0])
     for k in range(points.shape[0]):
-        out[k] = sample_field(field, resolution, ox, oy, points[k, 0], points[k, 1])
+        out[k] = sample_field(values, row0, col0, resolution, ox, oy, points[k, 0], points[k, 1])
     return out

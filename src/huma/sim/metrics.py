@@ -42,9 +42,9 @@ def psc(compliant_steps: int, steps: int, human_num: int) -> float:
     return compliant_steps / steps
 
 
-def local_geodesic_patch(scene, a_xy: np.ndarray, reach: float) -> tuple[np.ndarray, tuple[float, float]]:
-    """The fast-marching field from ``a_xy`` over a square patch of free floor around it, and the
-    patch's origin: everything :func:`local_geodesic` needs that does not depend on the people,
+def local_geodesic_patch(scene, a_xy: np.ndarray, reach: float) -> geodesic.GeodesicField:
+    """The fast-marching field from ``a_xy`` over a square patch of free floor around it (the
+    patch is its grid): everything :func:`local_geodesic` needs that does not depend on the people,
     so a caller whose robot has not moved (a turn, a STOP) can reuse it."""
     res = scene.resolution
     half = int(np.ceil((reach + 0.5) / res))
@@ -54,11 +54,11 @@ def local_geodesic_patch(scene, a_xy: np.ndarray, reach: float) -> tuple[np.ndar
     lo_j, hi_j = max(j0 - half, 0), min(j0 + half + 1, cols)
     patch = scene.free[lo_i:hi_i, lo_j:hi_j]
     origin = (scene.origin[0] + lo_j * res, scene.origin[1] + lo_i * res)
-    return geodesic.distance_field(patch, res, origin, np.asarray(a_xy, dtype=float)), origin
+    return geodesic.distance_field(patch, res, origin, np.asarray(a_xy, dtype=float))
 
 
 def local_geodesic(scene, a_xy: np.ndarray, points: np.ndarray, reach: float,
-                   patch: tuple[np.ndarray, tuple[float, float]] | None = None) -> np.ndarray:
+                   patch: geodesic.GeodesicField | None = None) -> np.ndarray:
     """Geodesic distances from ``a_xy`` to ``points`` through free floor, within ``reach``.
 
     A fast-marching field on a square patch around ``a_xy`` only (the metric only needs to know
@@ -67,13 +67,12 @@ def local_geodesic(scene, a_xy: np.ndarray, points: np.ndarray, reach: float,
     ``patch`` is :func:`local_geodesic_patch`'s result for the same ``a_xy`` and ``reach``.
     """
     euclid = np.linalg.norm(points - a_xy, axis=1)
-    field, origin = local_geodesic_patch(scene, a_xy, reach) if patch is None else patch
-    if not np.isfinite(field).any():
+    field = local_geodesic_patch(scene, a_xy, reach) if patch is None else patch
+    if not np.isfinite(field.values).any():
         return euclid
-    res = scene.resolution
     out = np.empty(len(points))
     for k, p in enumerate(points):
-        d = geodesic.sample_field(field, res, origin[0], origin[1], p[0], p[1])
+        d = field.sample(p[0], p[1])
         out[k] = d if np.isfinite(d) else max(euclid[k], reach)
     return np.maximum(out, euclid)
 

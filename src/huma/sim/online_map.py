@@ -276,7 +276,7 @@ class OnlineRoute:
                  config: OnlineMapConfig = OnlineMapConfig()):
         self.goal = np.asarray(goal, dtype=np.float64)
         self.map = OnlineMap(camera, [start, goal], robot_radius, config)
-        self.field: np.ndarray | None = None
+        self.field: geodesic.GeodesicField | None = None
         self.level = 0
         self.status = "not observed yet"
         self.replans = 0
@@ -294,16 +294,17 @@ class OnlineRoute:
             return straight_route(self.goal, position, yaw)
         res, (ox, oy) = m.resolution, m.origin
         x, y = float(position[0]), float(position[1])
-        stranded = self.field is not None and not np.isfinite(self.field[cell])
+        stranded = self.field is not None and not np.isfinite(self.field.at(*cell))
         replan = (
             self.field is None
             or (stranded and (self._changed_since_plan or cell != self._planned_from))
             or (n_new > 0 and not stranded and path_touches(
-                self.field, m.fresh, res, ox, oy, x, y, m.clearances[self.level], PATH_CHECK_CELLS))
+                self.field.values, self.field.row0, self.field.col0, m.fresh, res, ox, oy, x, y,
+                m.clearances[self.level], PATH_CHECK_CELLS))
         )
         if replan:
             self._plan(cell)
-        vector, ok = route_from_field(self.field, res, m.origin, self.goal, position, yaw)
+        vector, ok = route_from_field(self.field, self.goal, position, yaw)
         if not ok:
             self.status = "no route: the goal is unreachable on the online map"
         else:
@@ -325,10 +326,10 @@ class OnlineRoute:
             free = m.free_space(level)
             free[robot_cell] = free[goal_cell] = True  # grid rounding must strand neither end
             origin = (m.origin[0] + j0 * res, m.origin[1] + i0 * res)
-            self.field = np.full(m.shape, geodesic.UNREACHABLE)
-            self.field[i0:i1, j0:j1] = geodesic.distance_field(free[i0:i1, j0:j1], res, origin, self.goal)
+            box = geodesic.distance_field(free[i0:i1, j0:j1], res, origin, self.goal).dense()
+            self.field = geodesic.GeodesicField(box, i0, j0, m.shape, res, m.origin)
             self.level = level
-            if np.isfinite(self.field[robot_cell]):
+            if np.isfinite(self.field.at(*robot_cell)):
                 break
         m.forget_fresh()
         self.replans += 1

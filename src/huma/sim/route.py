@@ -45,8 +45,9 @@ PATH_CHECK_CELLS = 2000
 
 
 @njit(cache=True)
-def field_route_points(field, resolution, ox, oy, x, y, remaining, lookaheads, gx, gy):
-    """World points at ``lookaheads`` metres along ``field``'s steepest descent from (x, y).
+def field_route_points(values, row0, col0, rows, cols, resolution, ox, oy, x, y, remaining, lookaheads, gx, gy):
+    """World points at ``lookaheads`` metres along a windowed field's steepest descent from (x, y)
+    (``geodesic.GeodesicField``'s arrays; ``rows`` x ``cols`` is the whole grid).
 
     ``remaining`` is the field's value at (x, y). A point whose lookahead reaches the goal, or
     lies past where the descent ends, is the goal (gx, gy). Returns (points (K, 2), ok); ``ok``
@@ -57,14 +58,13 @@ def field_route_points(field, resolution, ox, oy, x, y, remaining, lookaheads, g
     for k in range(k_count):
         out[k, 0] = gx
         out[k, 1] = gy
-    rows, cols = field.shape
     j = int(np.floor((x - ox) / resolution))
     i = int(np.floor((y - oy) / resolution))
     if i < 0 or j < 0 or i >= rows or j >= cols or not np.isfinite(remaining):
         return out, False
-    if not np.isfinite(field[i, j]):
-        i, j = geodesic.lowest_neighbour(field, i, j, np.inf)
-        if not np.isfinite(field[i, j]):
+    if not np.isfinite(geodesic.field_value(values, row0, col0, i, j)):
+        i, j = geodesic.lowest_neighbour(values, row0, col0, i, j, np.inf)
+        if not np.isfinite(geodesic.field_value(values, row0, col0, i, j)):
             return out, False
     k_last = k_count  # lookaheads are increasing: points k_last.. lie past the goal
     while k_last > 0 and remaining - lookaheads[k_last - 1] <= 0.0:
@@ -73,12 +73,13 @@ def field_route_points(field, resolution, ox, oy, x, y, remaining, lookaheads, g
     ci, cj = i, j
     while k < k_last:
         target = remaining - lookaheads[k]
-        if field[ci, cj] <= target:
+        here = geodesic.field_value(values, row0, col0, ci, cj)
+        if here <= target:
             out[k, 0] = ox + (cj + 0.5) * resolution
             out[k, 1] = oy + (ci + 0.5) * resolution
             k += 1
             continue
-        ni, nj = geodesic.lowest_neighbour(field, ci, cj, field[ci, cj])
+        ni, nj = geodesic.lowest_neighbour(values, row0, col0, ci, cj, here)
         if ni == ci and nj == cj:
             break  # the descent ends (the goal's cell): the rest stay the goal
         ci, cj = ni, nj
@@ -86,10 +87,11 @@ def field_route_points(field, resolution, ox, oy, x, y, remaining, lookaheads, g
 
 
 @njit(cache=True)
-def path_touches(field, fresh, res, ox, oy, x, y, radius, max_cells):
-    """Whether the steepest-descent path of ``field`` from (x, y) passes within ``radius`` of a
-    ``fresh`` cell (or cannot be followed at all, so a re-plan is due anyway)."""
-    rows, cols = field.shape
+def path_touches(values, row0, col0, fresh, res, ox, oy, x, y, radius, max_cells):
+    """Whether the steepest-descent path of a windowed field (``geodesic.GeodesicField``'s arrays)
+    from (x, y) passes within ``radius`` of a ``fresh`` cell (or cannot be followed at all, so a
+    re-plan is due anyway)."""
+    rows, cols = fresh.shape
     ci = int(math.floor((y - oy) / res))
     cj = int(math.floor((x - ox) / res))
     if ci < 0 or cj < 0 or ci >= rows or cj >= cols:
@@ -102,9 +104,10 @@ def path_touches(field, fresh, res, ox, oy, x, y, radius, max_cells):
                 near = (di * di + dj * dj) * res * res <= radius * radius
                 if near and 0 <= ni < rows and 0 <= nj < cols and fresh[ni, nj]:
                     return True
-        if not math.isfinite(field[ci, cj]):
+        here = geodesic.field_value(values, row0, col0, ci, cj)
+        if not math.isfinite(here):
             return True
-        bi, bj = geodesic.lowest_neighbour(field, ci, cj, field[ci, cj])
+        bi, bj = geodesic.lowest_neighbour(values, row0, col0, ci, cj, here)
         if bi == ci and bj == cj:
             return False  # reached the goal's basin
         ci, cj = bi, bj
@@ -132,7 +135,7 @@ def straight_route(goal, position, yaw: float) -> np.ndarray:
     return route_vector(points, float(np.hypot(*(goal - np.asarray(position, dtype=np.float64)))), position, yaw)
 
 
-def route_from_field(field: np.ndarray, resolution: float, origin, goal, position, yaw: float,
+def route_from_field(field: geodesic.GeodesicField, goal, position, yaw: float,
                      remaining: float | None = None) -> tuple[np.ndarray, bool]:
     """The ``route`` observation on a geodesic distance field to ``goal`` (``distance_field``).
 
@@ -142,9 +145,11 @@ def route_from_field(field: np.ndarray, resolution: float, origin, goal, positio
     """
     x, y = float(position[0]), float(position[1])
     if remaining is None:
-        remaining = geodesic.sample_field(field, resolution, float(origin[0]), float(origin[1]), x, y)
-    points, ok = field_route_points(field, float(resolution), float(origin[0]), float(origin[1]), x, y,
-                                    float(remaining), _LOOKAHEADS, float(goal[0]), float(goal[1]))
+        remaining = field.sample(x, y)
+    points, ok = field_route_points(field.values, field.row0, field.col0, field.shape[0], field.shape[1],
+                                    float(field.resolution),
+                                    float(field.origin[0]), float(field.origin[1]), x, y, float(remaining),
+                                    _LOOKAHEADS, float(goal[0]), float(goal[1]))
     if not ok:
         return straight_route(goal, position, yaw), False
     return route_vector(points, remaining, position, yaw), True

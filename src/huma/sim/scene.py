@@ -39,7 +39,8 @@ class Scene:
     robot_radius: float = ROBOT_RADIUS
     field_cache_bytes: int = 512 * 2**20
     """How many bytes of geodesic fields ``geodesic_field`` keeps (oldest dropped first); on a
-    2000 x 2000-cell map one field is 32 MB."""
+    2000 x 2000-cell map a whole-map field is 32 MB, an episode's window (``GeodesicField``) a
+    few MB."""
     _fields: dict = field(default_factory=dict, repr=False)
     _goal_fields: dict = field(default_factory=dict, repr=False)  # geodesic_field's cache
     _paths: dict = field(default_factory=dict, repr=False)  # shortest_path's cache
@@ -160,26 +161,32 @@ class Scene:
         return 0 <= i < rows and 0 <= j < cols and bool(mask[i, j])
 
     # ---------------------------------------------------------------- geodesics
-    def geodesic_field(self, goal_xy, reach: float = np.inf) -> np.ndarray:
+    def geodesic_field(self, goal_xy, reach: float = np.inf, anchor_xy=None) -> geodesic.GeodesicField:
         """Fast-marching distance to ``goal_xy`` over the navigable area, cached per goal.
 
         Where finite the values are exactly those of the whole map's field; they are finite at
-        least wherever the distance is at most ``reach`` (m), and +inf beyond the reach of the
-        field computed. A finite ``reach`` marches only a window around the goal, so a new goal on a
-        building-scale map costs what its neighbourhood costs (``geodesic.distance_field``).
+        least wherever the distance is at most ``reach`` (m) or, with an ``anchor_xy``, wherever
+        the distance plus the straight distance to the anchor is at most ``reach``; +inf beyond.
+        A finite ``reach`` marches only a window around the goal (an ellipse towards the anchor),
+        so a new goal on a building-scale map costs what its neighbourhood costs
+        (``geodesic.distance_field``). A cached field that covers the request serves it.
         """
         key = (round(float(goal_xy[0]), 4), round(float(goal_xy[1]), 4))
-        cached = self._goal_fields.get(key)
-        if cached is not None and cached[0] >= reach:
-            return cached[1]
+        anchor = None if anchor_xy is None else (round(float(anchor_xy[0]), 4), round(float(anchor_xy[1]), 4))
         reach = self.whole_map_reach(reach)
-        values = geodesic.distance_field(self.navigable, self.resolution, self.origin,
-                                         np.asarray(goal_xy, dtype=float), reach)
+        if not np.isfinite(reach):
+            anchor = None  # the whole map's field: no window to bound
+        cached = self._goal_fields.get(key)
+        if cached is not None and cached[0] >= reach and cached[1] in (None, anchor):
+            return cached[2]
+        marched = geodesic.distance_field(self.navigable, self.resolution, self.origin,
+                                          np.asarray(goal_xy, dtype=float), reach,
+                                          None if anchor is None else np.asarray(anchor_xy, dtype=float))
         self._goal_fields.pop(key, None)
-        self._goal_fields[key] = (reach, values)
-        while len(self._goal_fields) > 1 and len(self._goal_fields) * values.nbytes > self.field_cache_bytes:
+        self._goal_fields[key] = (reach, anchor, marched)
+        while len(self._goal_fields) > 1 and sum(f[2].nbytes for f in self._goal_fields.values()) > self.field_cache_bytes:
             del self._goal_fields[next(iter(self._goal_fields))]
-        return values
+        return marched
 
     def whole_map_reach(self, reach: float) -> float:
         """``reach``, or inf once its window would span the whole grid (then the field is unbounded)."""
@@ -187,10 +194,7 @@ class Scene:
 
     def geodesic_distance(self, a_xy, b_xy) -> float:
         """Geodesic distance from ``a_xy`` to ``b_xy`` (inf when unreachable)."""
-        field_ = self.geodesic_field(b_xy)
-        return float(
-            geodesic.sample_field(field_, self.resolution, self.origin[0], self.origin[1], a_xy[0], a_xy[1])
-        )
+        return self.geodesic_field(b_xy).sample(a_xy[0], a_xy[1])
 
     def shortest_path(self, a_xy, b_xy, mask: np.ndarray | None = None) -> np.ndarray:
         """Path corners from ``a_xy`` to ``b_xy`` over ``mask`` (default: the navigable area).

@@ -33,9 +33,40 @@ from huma.sim.scene import Scene
 FUTURE_HUMANS, FUTURE_POINTS, FUTURE_PAD = 6, 5, -100.0
 NO_HUMAN_DISTANCE = 100.0
 GOAL_FIELD_MARGIN_M = 3.0
-"""How far (m) the goal field's exact reach stays beyond the robot's own goal distance: more than
-the teacher's 2 m rollouts (the route sensor and A* only walk down the field), so every value
-they read is the whole map's (``World._cover_robot``)."""
+"""How far (m) around the robot the goal field stays exact: more than the teacher's 2 m rollouts
+(the route sensor and A* only walk down the field), so every value they read is the whole map's
+(``World._cover_robot``)."""
+GOAL_FIELD_SLACK_M = 1.0
+"""Room (m) the first goal field leaves beyond the episode's stored start distance, which can
+differ a little from the field's own value at the start (another grid, another navmesh)."""
+
+
+def first_goal_field(scene: Scene, episode: Episode) -> tuple[geodesic.GeodesicField, float]:
+    """The goal field a new episode starts with, and its reach: anchored at the start, reaching
+    ``GOAL_FIELD_MARGIN_M`` twice (and ``GOAL_FIELD_SLACK_M``) beyond the stored start distance
+    (``World._cover_robot`` grows it when the robot needs more)."""
+    start = np.asarray(episode.start_position, dtype=np.float64)
+    goal = np.asarray(episode.goal_position, dtype=np.float64)
+    start_distance = episode.geodesic_distance
+    if not np.isfinite(start_distance):
+        start_distance = float(np.hypot(*(goal - start)))
+    reach = scene.whole_map_reach(start_distance + 2 * GOAL_FIELD_MARGIN_M + GOAL_FIELD_SLACK_M)
+    return scene.geodesic_field(goal, reach, start), reach
+
+
+def reachable(scene: Scene, episode: Episode) -> bool:
+    """Whether the episode's goal is reachable from its start on the navigable area.
+
+    A finite value at the start on the episode's first goal field (``first_goal_field``) is the
+    whole map's, so on a building-scale map this costs what a reset costs, and the reset then
+    finds the field in the scene's cache. Only when that field does not reach the start (a stored
+    distance far too short, or no path) is the whole map marched.
+    """
+    field, _ = first_goal_field(scene, episode)
+    start = episode.start_position
+    if np.isfinite(field.sample(start[0], start[1])):
+        return True
+    return bool(np.isfinite(scene.geodesic_distance(start, episode.goal_position)))
 
 
 @njit(cache=True)
@@ -69,7 +100,7 @@ class WorldState:
     human_speeds: np.ndarray | None = None
     time: float = 0.0
     steps: int = 0
-    goal_field: np.ndarray | None = None
+    goal_field: geodesic.GeodesicField | None = None
     """The world's geodesic field to the goal (exact where finite, finite around the robot);
     None: ask ``scene.geodesic_field``."""
 
@@ -99,11 +130,8 @@ class World:
         self.robot_yaw = float(self.episode.start_yaw)
         self.robot_velocity = np.zeros(2)
         self.goal = np.array(self.episode.goal_position, dtype=np.float64)
-        start_distance = self.episode.geodesic_distance
-        if not np.isfinite(start_distance):
-            start_distance = float(np.hypot(*(self.goal - self.robot_position)))
-        self._field_reach = self.scene.whole_map_reach(start_distance + 2 * GOAL_FIELD_MARGIN_M)
-        self.goal_field = self.scene.geodesic_field(self.goal, self._field_reach)
+        self._field_anchor = self.robot_position.copy()
+        self.goal_field, self._field_reach = first_goal_field(self.scene, self.episode)
         crowd_config = cfg.crowd
         if self.episode.extra.get("crowd") == "replay" and crowd_config.model != "replay":
             crowd_config = replace(crowd_config, model="replay")  # a replay episode names its crowd
@@ -137,20 +165,25 @@ class World:
 
     def _cover_robot(self) -> float:
         """The robot's geodesic goal distance, after growing the goal field's reach (doubling it,
-        up to the whole map) until the robot is ``GOAL_FIELD_MARGIN_M`` inside it.
+        up to the whole map) until every point within ``GOAL_FIELD_MARGIN_M`` of the robot is
+        inside it.
 
-        The field is computed on a window around the goal only (``Scene.geodesic_field``); this
-        keeps every value the world, the route sensor and the policies read equal to the whole
-        map's, so results do not depend on the window.
+        The field is computed around the goal and the episode's start only (``Scene.geodesic_field``
+        with the start as anchor: exact where the goal distance plus the distance to the start is
+        at most the reach). A point ``y`` within ``m`` of the robot at ``p`` has
+        ``geo(y) + |y - start| <= geo(p) + |p - start| + 2 m``, so the test below keeps every value
+        the world, the route sensor and the policies read equal to the whole map's, and results do
+        not depend on the window.
         """
         s = self.scene
         while True:
-            d = geodesic.sample_field(self.goal_field, s.resolution, s.origin[0], s.origin[1],
-                                      self.robot_position[0], self.robot_position[1])
-            if (np.isfinite(d) and d + GOAL_FIELD_MARGIN_M <= self._field_reach) or not np.isfinite(self._field_reach):
+            d = self.goal_field.sample(self.robot_position[0], self.robot_position[1])
+            away = float(np.hypot(*(self.robot_position - self._field_anchor)))
+            if (np.isfinite(d) and d + away + 2 * GOAL_FIELD_MARGIN_M <= self._field_reach) \
+                    or not np.isfinite(self._field_reach):
                 return d
             self._field_reach = s.whole_map_reach(2 * self._field_reach)
-            self.goal_field = s.geodesic_field(self.goal, self._field_reach)
+            self.goal_field = s.geodesic_field(self.goal, self._field_reach, self._field_anchor)
 
     def human_distances(self) -> np.ndarray:
         if len(self.crowd.positions) == 0:
@@ -281,12 +314,10 @@ class World:
         """The ``route`` observation from the configured source (``WorldConfig.route``)."""
         if self.config.route == "online":
             return self.online_route.observe(depth, self.robot_position, self.robot_yaw)
-        s = self.scene
-        vector, _ = route_from_field(self.goal_field, s.resolution, s.origin, self.goal, self.robot_position,
-                                     self.robot_yaw)
+        vector, _ = route_from_field(self.goal_field, self.goal, self.robot_position, self.robot_yaw)
         return vector
 
-    def _psc_patch(self) -> tuple[np.ndarray, tuple[float, float]]:
+    def _psc_patch(self) -> geodesic.GeodesicField:
         """The PSC metric's local geodesic field around the robot, kept while the robot stands
         still: most steps near people are turns, and the field is most of such a step's time."""
         key = (float(self.robot_position[0]), float(self.robot_position[1]))
