@@ -2,7 +2,7 @@ import argparse
 
 from huma.rl import checkpoint as ckpt
 from huma.cli.main import main
-from huma.cli.train import register, register_train
+from huma.cli.train import register
 
 
 def toy_run(algorithm, run, total_steps, *extra):
@@ -41,12 +41,10 @@ def test_bad_checkpoint_is_a_one_line_error(tmp_path, capsys):
     assert err.startswith("huma: error: ") and "x.pth" in err and err.count("\n") == 1
 
 
-def test_register_functions_build_parsers():
+def test_register_builds_the_train_and_rl_parsers():
     parser = argparse.ArgumentParser(prog="huma")
     sub = parser.add_subparsers(dest="command")
     register(sub)
-    train = sub.add_parser("train")
-    register_train(train.add_subparsers(dest="train_command"))
     args = parser.parse_args(["train", "rl", "--run-dir", "r", "--lr", "1e-3", "--bc-warmstart", "5"])
     assert args.ppo_lr == 1e-3 and args.warmstart_steps == 5 and args.algorithm == "ppo"
     args = parser.parse_args(["train", "bc", "--run-dir", "r", "--dagger", "--expert", "astar"])

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -104,10 +105,9 @@ _worker = {}
 
 def _init_worker(spec: PolicySpec, episodes: list[Episode], config: WorldConfig, seed: int,
                  out_dir: Path | None = None, traced: frozenset = frozenset()) -> None:
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    import torch
-
-    torch.set_num_threads(1)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")  # torch, if a policy loads it, starts with one thread
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
     from huma.sim.env import SocialNavEnv
 
     _worker["env"] = SocialNavEnv(episodes, config, seed=seed)

@@ -13,15 +13,18 @@ from pathlib import Path
 
 from huma.errors import HumaError
 
-# command groups in their own modules: module path -> register(subparsers)
-COMMAND_GROUPS = (
-    "huma.cli.train",
-    "huma.cli.vlm",
-    "huma.cli.ros",
-    "huma.cli.bench",
-    "huma.cli.layouts",
-    "huma.cli.pedestrians",
-)
+COMMAND_GROUPS = {
+    "huma.cli.train": ("train", "rl"),
+    "huma.cli.vlm": ("vlm",),
+    "huma.cli.ros": ("ros",),
+    "huma.cli.bench": ("bench",),
+    "huma.cli.layouts": ("layouts",),
+    "huma.cli.pedestrians": ("pedestrians",),
+}
+"""Command groups in their own modules: module path -> the top-level commands its
+``register(subparsers)`` adds. ``huma CMD`` imports only CMD's group, so ``huma eval --policy astar``
+starts without torch; ``huma --help`` imports them all (tests/cli/test_command_groups.py checks
+the names)."""
 
 
 def add_world_arguments(p: argparse.ArgumentParser) -> None:
@@ -333,7 +336,9 @@ def cmd_demo(args) -> int:
     return run_demo(args)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``huma`` parser; with ``command`` (``huma CMD ...``), only the group module that adds CMD
+    is imported (``COMMAND_GROUPS``), all of them otherwise."""
     parser = argparse.ArgumentParser(prog="huma", description="Hybrid social robot navigation.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -409,20 +414,17 @@ def build_parser() -> argparse.ArgumentParser:
     add_world_arguments(p)
     p.set_defaults(func=cmd_render)
 
-    train = sub.add_parser("train", help="train policies: huma train rl | huma train bc")
-    train_sub = train.add_subparsers(dest="train_command", required=True)
-    from huma.cli.train import register_train
-
-    register_train(train_sub)
-
-    for module in COMMAND_GROUPS:
-        importlib.import_module(module).register(sub)
+    known = set(sub.choices) | {name for names in COMMAND_GROUPS.values() for name in names}
+    for module, names in COMMAND_GROUPS.items():
+        if command is None or command in names or command not in known:  # unknown: argparse lists all
+            importlib.import_module(module).register(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    command = next((a for a in argv if not a.startswith("-")), None)
+    args = build_parser(command).parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except HumaError as exc:

@@ -6,9 +6,8 @@ The same command runs on one process or under ``torchrun`` (DD-PPO)::
     torchrun --nproc_per_node 2 -m huma.cli train rl --run-dir runs/ddp
     huma train rl --run-dir runs/small --resume
 
-Wiring: ``register(subparsers)`` adds the top-level ``rl`` command; ``register_train(train_subparsers)``
-adds ``rl`` and ``bc`` under an existing ``huma train``. ``torchrun -m huma.cli`` runs the whole ``huma``
-command on each rank.
+Wiring: ``register(subparsers)`` adds the top-level ``train`` (with ``rl`` and ``bc`` under it) and
+``rl`` commands. ``torchrun -m huma.cli`` runs the whole ``huma`` command on each rank.
 """
 
 from __future__ import annotations
@@ -86,7 +85,7 @@ def _add_common(p: argparse.ArgumentParser, algorithm: str) -> None:
     p.set_defaults(algorithm=algorithm)
 
 
-def register_train(train_subparsers) -> None:
+def _register_train(train_subparsers) -> None:
     """Add ``rl`` and ``bc`` under ``huma train``."""
     rl = train_subparsers.add_parser("rl", help="train the RL policy with PPO / DD-PPO")
     _add_common(rl, "ppo")
@@ -99,7 +98,9 @@ def register_train(train_subparsers) -> None:
 
 
 def register(subparsers) -> None:
-    """Add ``huma rl params``, ``huma rl export``, ``huma rl plot`` and ``huma rl soup``."""
+    """Add ``huma train rl|bc`` and ``huma rl params|export|plot|soup``."""
+    train = subparsers.add_parser("train", help="train policies: huma train rl | huma train bc")
+    _register_train(train.add_subparsers(dest="train_command", required=True))
     rl = subparsers.add_parser("rl", help="RL policy utilities")
     sub = rl.add_subparsers(dest="rl_command", required=True)
     params = sub.add_parser("params", help="print parameter counts of the network presets")
