@@ -8,7 +8,9 @@ Targets (docs/simulator.md): env step >= 3,000 steps/s/core (128x128 depth, 6 fa
 Building scale (issue 34): a new episode on a 2000^2-cell map resets in <= 100 ms (median of 20),
 a map's first load takes <= 2 s and <= 0.5 s from the grid cache; a step with 50 humans costs at
 most 3x a step with 6. ``--scale`` prints those tables (reset and load against map size, step
-cost against crowd size) and writes ``reset_vs_map_size.png``.
+cost against crowd size) and writes ``reset_vs_map_size.png``. ``--memory [CELLS]`` runs one
+``huma eval --policy astar`` worker on a CELLS-square building (default 4000) in its own process and
+prints its peak memory (target: 2 GB).
 """
 
 from __future__ import annotations
@@ -244,6 +246,34 @@ def main_scale(sizes=(200, 1000, 2000, 4000)) -> None:
         pass
 
 
+def main_memory(cells: int = 4000, episodes: int = 5, target_gb: float = 2.0) -> None:
+    """Peak memory of one ``huma eval --policy astar`` worker on a ``cells``-square building: the map
+    and its episodes are made here, the worker runs in its own process (target: 2 GB at 4000^2)."""
+    import resource
+    import subprocess
+
+    from huma.sim.episodes import save_episodes
+    from huma.sim.mapio import write_ros_map
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = write_ros_map(building_scene(cells), Path(tmp) / f"building{cells}.yaml")
+        scene = load_scene(str(path))
+        gen = EpisodeGenerator(scene, str(path), GeneratorConfig(human_count=6))
+        rng = np.random.default_rng(0)
+        save_episodes([gen.episode(rng, str(k)) for k in range(episodes)], Path(tmp) / "episodes.json.gz")
+        del scene, gen
+        load_scene.cache_clear()
+        env = {**os.environ, "HUMA_GRID_CACHE": str(Path(tmp) / "grids")}
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "huma.cli", "eval", "--policy", "astar", "--episodes",
+                        str(Path(tmp) / "episodes.json.gz"), "--out", str(Path(tmp) / "run"), "--workers", "1"],
+                       check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        wall = time.perf_counter() - t
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 2**20
+    print(f"{cells}^2 map, {episodes} episodes of huma eval --policy astar in one worker: peak memory "
+          f"{peak:.2f} GB (target <= {target_gb:g} GB, ratio {target_gb / peak:.2f}), {wall:.0f} s wall")
+
+
 def main() -> None:
     scene = load_scene(SCENE_ID)
     episodes = episodes_with_six(scene)
@@ -266,5 +296,7 @@ def main() -> None:
 if __name__ == "__main__":
     if "--scale" in sys.argv:
         main_scale(tuple(int(a) for a in sys.argv[sys.argv.index("--scale") + 1:]) or (200, 1000, 2000, 4000))
+    elif "--memory" in sys.argv:
+        main_memory(*(int(a) for a in sys.argv[sys.argv.index("--memory") + 1:][:1]))
     else:
         main()
