@@ -5,6 +5,7 @@
                                                        # depth -> cmd_vel, RL path, 128x128, target median <= 20 ms
     python3 benchmarks/bench_ros.py closed-loop [--episodes val|generated --limit 30] [--policy NAME [--use-map]]
                                                 [--timing lockstep|realtime] [--trace DIR]
+                                                [--node-policy-kwargs JSON]
                                                        # huma ros sim + node vs in-process: lockstep target all
                                                        # episodes identical, realtime target >= 95 % completions
 
@@ -14,7 +15,10 @@ from just before writing a depth image to receiving the ``TwistStamped`` that an
 DDS legs included). ``closed-loop`` runs ``huma ros sim`` as a subprocess and the node here; its
 default policy is a goal seeker that reads only the observation. ``--trace DIR`` writes what the
 policy saw and chose at every step, in-process and in the node (``huma.ros.trace``), and prints
-for each field the first step where the two differ.
+for each field the first step where the two differ. ``--node-policy-kwargs`` adds settings for the
+node's policy only: with ``--timing realtime``, ``'{"clock": "wall"}'`` lets the hybrid's async reasoner
+answer after wall-clock seconds in the node while the in-process run counts the same latency in
+simulated steps, which a simulator paced at one step per control period makes the same time.
 """
 
 from __future__ import annotations
@@ -176,7 +180,8 @@ def generated_episodes(n: int) -> list:
 
 
 def bench_closed_loop(episodes_name: str, limit: int, policy_name: str | None, seed: int, use_map: bool,
-                      policy_kwargs: dict, timing: str, step_period: float | None, trace: str | None) -> None:
+                      policy_kwargs: dict, timing: str, step_period: float | None, trace: str | None,
+                      node_policy_kwargs: dict | None = None) -> None:
     from huma.sim.sets import load_episode_set
     from huma.sim.config import make_world_config
     from huma.sim.metrics import aggregate
@@ -187,15 +192,15 @@ def bench_closed_loop(episodes_name: str, limit: int, policy_name: str | None, s
     from huma.sim.episodes import save_episodes
     from huma.ros.trace import TracedPolicy, first_differences
 
-    def build():
+    def build(extra: dict):
         if policy_name is None:
             return GoalSeekerPolicy()
         from huma.policies import make_policy
 
-        return make_policy(policy_name, **policy_kwargs)
+        return make_policy(policy_name, **policy_kwargs, **extra)
 
-    def built():
-        return TracedPolicy(build()) if trace else build()
+    def built(extra: dict | None = None):
+        return TracedPolicy(build(extra or {})) if trace else build(extra or {})
 
     if episodes_name == "generated":
         episodes_name = str(Path(tempfile.mkdtemp()) / "generated.json.gz")
@@ -210,7 +215,7 @@ def bench_closed_loop(episodes_name: str, limit: int, policy_name: str | None, s
     local_s = time.perf_counter() - t
 
     settings = DdsSettings(domain_id=random.randint(100, 230))
-    node_policy = built()
+    node_policy = built(node_policy_kwargs)
     runner = NodeRunner(NavigationNode(node_policy, NodeConfig(clock="depth", stamped=True, use_map=use_map)),
                         DdsBus(settings))
     stop = threading.Event()
@@ -232,7 +237,8 @@ def bench_closed_loop(episodes_name: str, limit: int, policy_name: str | None, s
     done_local = {r["episode_id"] for r in local if r["success"]}
     done_both = {r["episode_id"] for r in remote if r["success"]} & done_local
     same = sum(a["steps"] == b["steps"] and a["success"] == b["success"] for a, b in zip(local, remote))
-    print(f"policy {policy_name or 'goal-seeker'} {policy_kwargs or ''}{' (node reads /map)' if use_map else ''}, "
+    print(f"policy {policy_name or 'goal-seeker'} {policy_kwargs or ''}{' (node reads /map)' if use_map else ''}"
+          f"{f', node adds {node_policy_kwargs}' if node_policy_kwargs else ''}, "
           f"{episodes_name} x{len(episodes)}, seed {seed}, {steps} steps, {timing} timing"
           f"{'' if step_period is None else f' ({step_period:g} s per step)'}")
     print(f"  in-process : {json.dumps(aggregate(local))} ({local_s:.1f} s)")
@@ -268,6 +274,8 @@ def main() -> None:
     loop.add_argument("--timing", choices=SIM_TIMINGS, default="lockstep", help="huma ros sim --timing")
     loop.add_argument("--step-period", type=float, default=None, help="huma ros sim --step-period (realtime)")
     loop.add_argument("--trace", default=None, metavar="DIR", help="write both per-step traces here and diff them")
+    loop.add_argument("--node-policy-kwargs", type=json.loads, default={},
+                      help='JSON settings for the node\'s policy only, e.g. \'{"clock": "wall"}\' with --timing realtime')
     args = parser.parse_args()
     if args.what == "encode":
         bench_encode()
@@ -275,7 +283,7 @@ def main() -> None:
         bench_latency(args.net, args.frames)
     else:
         bench_closed_loop(args.episodes, args.limit, args.policy, args.seed, args.use_map, args.policy_kwargs,
-                          args.timing, args.step_period, args.trace)
+                          args.timing, args.step_period, args.trace, args.node_policy_kwargs)
 
 
 if __name__ == "__main__":
