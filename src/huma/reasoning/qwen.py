@@ -6,14 +6,16 @@ may fetch weights from a hub; a repo id is accepted only if it is already in the
 
 The stock ``Qwen3VLProcessor`` insists on a video processor, which needs torchvision, and
 torchvision does not work beside huma's CPU torch. ``image_only_processor_class()`` returns a
-subclass without the video processor; saved processors name it, so they are loaded with it,
-never with ``AutoProcessor``.
+subclass without the video processor; saved processors name it, so huma loads them with it,
+never with ``AutoProcessor``. ``make_servable`` puts a copy of it in a model directory, for
+servers that do use ``AutoProcessor`` (``transformers serve``).
 """
 
 from __future__ import annotations
 
-import functools
+import json
 import os
+import shutil
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -41,29 +43,11 @@ def import_peft() -> ModuleType:
     return peft
 
 
-@functools.cache
 def image_only_processor_class() -> type:
-    """``Qwen3VLProcessor`` minus the video processor (sub-processors come from ``__init__``)."""
-    transformers = import_transformers()
-    from transformers.processing_utils import ProcessorMixin
+    """``Qwen3VLProcessor`` minus the video processor (``huma.reasoning.image_only_processor``)."""
+    import_transformers()
+    from huma.reasoning.image_only_processor import Qwen3VLImageOnlyProcessor
 
-    class Qwen3VLImageOnlyProcessor(transformers.Qwen3VLProcessor):
-        attributes = ["image_processor", "tokenizer"]
-        image_processor_class = "AutoImageProcessor"
-        tokenizer_class = "AutoTokenizer"
-
-        def __init__(self, image_processor=None, tokenizer=None, chat_template=None, **kwargs):
-            def token(name: str, default: str) -> tuple[str, int]:
-                text = getattr(tokenizer, name, None) or default
-                return text, tokenizer.convert_tokens_to_ids(text)
-
-            self.image_token, self.image_token_id = token("image_token", "<|image_pad|>")
-            self.video_token, self.video_token_id = token("video_token", "<|video_pad|>")
-            ProcessorMixin.__init__(self, image_processor, tokenizer, chat_template=chat_template)
-            self.vision_start_token, self.vision_start_token_id = token("vision_start_token", "<|vision_start|>")
-            self.vision_end_token, self.vision_end_token_id = token("vision_end_token", "<|vision_end|>")
-
-    Qwen3VLImageOnlyProcessor.__module__ = __name__
     return Qwen3VLImageOnlyProcessor
 
 
@@ -111,9 +95,59 @@ def load_processor(model_dir: str | Path):
     return cls(image_processor=image_processor, tokenizer=tokenizer, chat_template=template)
 
 
-def _image_processor_settings(model_dir: Path) -> dict[str, Any]:
-    import json
+SERVED_PROCESSOR = "image_only_processor"  # the processor's module, copied into a servable directory
+PROCESSOR_CONFIG = "processor_config.json"
 
+
+def make_servable(model_dir: str | Path, min_pixels: int = DEFAULT_MIN_PIXELS,
+                  max_pixels: int = DEFAULT_MAX_PIXELS) -> None:
+    """Let a server that loads processors with ``AutoProcessor`` load this directory's as huma does.
+
+    Copies ``huma.reasoning.image_only_processor`` into the directory and names its class in
+    ``processor_config.json``'s ``auto_map`` (read with ``trust_remote_code``), and writes the
+    pixel budget the model is used with as the image processor's default ``size``: a server
+    passes no per-request budget, so with the stock Qwen2-VL default (at least 65,536 pixels) a
+    128x128 fused image would become 256x256, 64 image tokens instead of the 16 the model was
+    trained on (docs/vlm.md, *Serving the reasoner*).
+    """
+    from huma.reasoning import image_only_processor
+
+    model_dir = Path(model_dir)
+    path = model_dir / PROCESSOR_CONFIG
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no processor config (save the processor first)")
+    shutil.copyfile(image_only_processor.__file__, model_dir / f"{SERVED_PROCESSOR}.py")
+    config = json.loads(path.read_text())
+    settings = config.get("image_processor", config)
+    settings["size"] = image_size_kwargs(min_pixels, max_pixels)["size"]
+    config["auto_map"] = {"AutoProcessor": f"{SERVED_PROCESSOR}.Qwen3VLImageOnlyProcessor"}
+    path.write_text(json.dumps(config, indent=2, sort_keys=True) + "\n")
+
+
+def serving_problems(model_dir: str | Path) -> list[str]:
+    """Why a server would not show this directory's model what huma's own backend does (empty: no reason).
+
+    Reads files only (no transformers): ``processor_config.json`` must name this processor in its
+    ``auto_map`` (else ``AutoProcessor`` gives a bare tokenizer and the image is dropped) and
+    resize images into the in-process backend's default pixel budget.
+    """
+    path = Path(model_dir) / PROCESSOR_CONFIG
+    if not path.is_file():
+        return []
+    config = json.loads(path.read_text())
+    problems = []
+    if "AutoProcessor" not in config.get("auto_map", {}):
+        problems.append(f"{path} names no AutoProcessor class, so a server that loads it with AutoProcessor "
+                        "(transformers serve) gets a bare tokenizer and drops the image; run "
+                        "huma.reasoning.qwen.make_servable on the directory")
+    size = config.get("image_processor", config).get("size")
+    wanted = image_size_kwargs(DEFAULT_MIN_PIXELS, DEFAULT_MAX_PIXELS)["size"]
+    if size != wanted:
+        problems.append(f"{path} resizes images to {size}, the in-process backend to {wanted}")
+    return problems
+
+
+def _image_processor_settings(model_dir: Path) -> dict[str, Any]:
     for name in ("processor_config.json", "preprocessor_config.json"):
         path = model_dir / name
         if path.is_file():
@@ -152,8 +186,6 @@ def image_size_kwargs(min_pixels: int, max_pixels: int) -> dict[str, Any]:
 
 def check_vision_config(model_dir: Path) -> None:
     """Refuse a directory whose config is not a Qwen3-VL with a vision tower."""
-    import json
-
     from huma.reasoning.reasoner import ReasonerError
 
     config = json.loads((model_dir / "config.json").read_text())

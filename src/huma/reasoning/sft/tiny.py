@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from huma.actions import Action
-from huma.reasoning.qwen import image_only_processor_class, import_transformers, pil_image_processor
+from huma.reasoning.qwen import image_only_processor_class, import_transformers, make_servable, pil_image_processor
 
 PRETOKENIZE_REGEX = (
     r"(?i:'s|'t|'re|'ve|'m|'ll|'d)|[^\r\n\p{L}\p{N}]?\p{L}+|\p{N}| ?[^\s\p{L}\p{N}]+[\r\n]*|\s*[\r\n]+|\s+(?!\S)|\s+"
@@ -164,7 +164,8 @@ def tiny_config(spec: TinySpec, tokenizer):
 
 
 def build_tiny(out_dir: str | Path, preset: str | TinySpec = "tiny", seed: int = 0) -> Path:
-    """Write a random Qwen3-VL + tokenizer + image-only processor to ``out_dir`` (safetensors)."""
+    """Write a random Qwen3-VL + tokenizer + image-only processor to ``out_dir`` (safetensors), servable
+    by ``transformers serve`` (``qwen.make_servable``)."""
     import torch
 
     transformers = import_transformers()
@@ -193,4 +194,5 @@ def build_tiny(out_dir: str | Path, preset: str | TinySpec = "tiny", seed: int =
     )
     processor = image_only_processor_class()(image_processor=image_processor, tokenizer=tokenizer, chat_template=CHAT_TEMPLATE)
     processor.save_pretrained(out)
+    make_servable(out)
     return out

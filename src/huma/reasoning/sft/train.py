@@ -267,6 +267,7 @@ def save_result(model, processor, out: Path, config: TrainConfig) -> Path:
             model = copy.deepcopy(model).to(dtype)
         model.save_pretrained(target)
         processor.save_pretrained(target)
+        qwen.make_servable(target, config.min_pixels, config.max_pixels)
     else:
         target = out / "adapter"
         model.save_pretrained(target)
