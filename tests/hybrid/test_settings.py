@@ -10,9 +10,9 @@ def test_key_lists_come_from_the_settings_fields():
                          "anticipate", "arrival_check", "think_clearance", "clock", "theta",
                          "window", "plan_length", "modality", "deterministic", "fast_policy", "trigger",
                          "trigger_radius", "radius", "comparison", "recover_steps", "unsafe_clearance", "timeout",
-                         "stuck_turns", "stuck_steps", "reasoner_deadline")
+                         "stuck_turns", "stuck_steps", "reasoner_deadline", "prompt_card")
     assert VLM_KEYS == ("reasoner", "model", "adapter", "base_url", "timing", "latency", "plan_length", "modality",
-                        "timeout", "reasoner_deadline")
+                        "timeout", "reasoner_deadline", "prompt_card")
     assert HUMA_ONLY_KEYS == ("checkpoint", "lead", "think_clearance", "theta", "window", "deterministic",
                               "stuck_turns", "stuck_steps")
 

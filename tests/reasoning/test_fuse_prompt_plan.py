@@ -120,3 +120,13 @@ def test_parser_is_fast_on_huge_output():
     plan = parse_plan(text, 8)
     assert time.perf_counter() - start < 1.0
     assert plan.status in (PlanStatus.COMPLETE, PlanStatus.UNPARSEABLE)
+
+
+def test_plan_prefix_stops_where_in_process_generation_stops():
+    from huma.reasoning.plan import is_token_list, plan_prefix
+
+    assert plan_prefix("[LEFT] [RIGHT] [PAUSE] and more", 2) == "[LEFT] [RIGHT]"
+    assert plan_prefix("[BACKWARD]<|im_end|>[LEFT]", 1) == "[BACKWARD]"
+    assert plan_prefix("Action: [PAUSE]\nExplanation: not [LEFT]", 1) == "Action: [PAUSE]"
+    assert plan_prefix("[LEFT] only one", 2) == "[LEFT] only one"  # no complete plan: all of it
+    assert is_token_list(" [LEFT]  [ right ]\n") and not is_token_list("Sure: [LEFT]") and not is_token_list("")

@@ -3,6 +3,7 @@ import json
 import socket
 import threading
 import time
+import warnings
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import cv2
@@ -10,6 +11,8 @@ import numpy as np
 import pytest
 
 from huma.reasoning import Mode, PlanStatus, ReasonerConfig, ReasonerError
+from huma.reasoning.card import write_prompt_card
+from huma.reasoning.reasoner import ReasonerWarning
 from huma.reasoning.backends.openai_backend import OpenAIConfig, OpenAIReasoner
 
 OBS = {
@@ -24,6 +27,7 @@ class FakeServer:
 
     def __init__(self):
         self.behaviour = "ok"
+        self.message = {"role": "assistant", "content": "[PAUSE] [LEFT] [FORWARD]"}
         self.requests: list[dict] = []
         self.headers: list[dict] = []
         fake = self
@@ -40,7 +44,7 @@ class FakeServer:
                     time.sleep(0.6)
                 status, payload = 200, {
                     "object": "chat.completion",
-                    "choices": [{"index": 0, "message": {"role": "assistant", "content": "[PAUSE] [LEFT] [FORWARD]"}}],
+                    "choices": [{"index": 0, "message": fake.message}],
                     "usage": {"prompt_tokens": 90, "completion_tokens": 7},
                 }
                 if fake.behaviour.startswith("http"):
@@ -73,10 +77,12 @@ def server():
     s.close()
 
 
-def reasoner(url, **kw):
+def reasoner(url, config=ReasonerConfig(n_actions=3), **kw):
     cfg = dict(base_url=url, model="qwen3-vl:2b", timeout_s=0.3, retries=1, backoff_s=0.01)
     cfg.update(kw)
-    return OpenAIReasoner(OpenAIConfig(**cfg), ReasonerConfig(n_actions=3))
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "served model .* no huma_prompt.json", ReasonerWarning)
+        return OpenAIReasoner(OpenAIConfig(**cfg), config)
 
 
 def test_round_trip_sends_image_key_and_parses(server, monkeypatch):
@@ -86,6 +92,7 @@ def test_round_trip_sends_image_key_and_parses(server, monkeypatch):
     assert (res.prompt_tokens, res.completion_tokens) == (90, 7)
     body = server.requests[0]
     assert body["model"] == "qwen3-vl:2b" and body["temperature"] == 0.0 and body["max_tokens"] == 24
+    assert body["seed"] == 0  # greedy, and reproducible on a server that samples anyway
     url = body["messages"][1]["content"][0]["image_url"]["url"]
     assert url.startswith("data:image/png;base64,")
     png = cv2.imdecode(np.frombuffer(base64.b64decode(url.split(",", 1)[1]), np.uint8), cv2.IMREAD_COLOR)
@@ -95,7 +102,8 @@ def test_round_trip_sends_image_key_and_parses(server, monkeypatch):
 
 
 def test_reasoning_mode_returns_explanation(server):
-    res = OpenAIReasoner(OpenAIConfig(server.url, "m"), ReasonerConfig(mode=Mode.REASONING, n_actions=3)).reason(OBS)
+    with pytest.warns(ReasonerWarning, match="not the five parts Perception:"):
+        res = reasoner(server.url, ReasonerConfig(mode=Mode.REASONING, n_actions=3), model="m").reason(OBS)
     assert server.requests[0]["max_tokens"] == 512 and "Explanation:" in server.requests[0]["messages"][1]["content"][1]["text"]
     assert res.explanation is None  # the fake answers without an Explanation part
 
@@ -317,3 +325,64 @@ def test_a_missed_deadline_is_a_counted_fallback_of_the_hybrid():
     assert actions == [Action.FORWARD] * 3  # the RL policy kept driving
     assert stats["vlm_calls"] == 1 and stats["vlm_fallbacks"] == 1
     assert "deadline" in stats["vlm_errors"][0]
+
+
+def test_the_served_prompt_follows_the_card_of_the_served_directory(server, tmp_path):
+    """``transformers serve DIR`` names the model by its path: the client reads DIR's card, asks for
+    its plan length and cuts the answer where the in-process model stops."""
+    model = tmp_path / "model"
+    model.mkdir()
+    write_prompt_card(model, {"max_actions": 2, "path_line": True, "people_line": True})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the default n = 8 is capped quietly
+        served = reasoner(server.url, ReasonerConfig(), model=str(model))
+    assert (served.config.n_actions, served.config.people_line) == (2, True)
+    res = served.reason({**OBS, "people": np.array([[1.0, 0.0, 0.0, 0.0]])})
+    user = server.requests[0]["messages"][1]["content"][1]["text"]
+    assert "Actions wanted: 2." in user and "People: 1.00 m at +0.00 rad (ahead), standing." in user
+    assert server.requests[0]["max_tokens"] == 16 and server.requests[0]["model"] == str(model)
+    assert res.raw_text == "[PAUSE] [LEFT]" and res.plan.complete  # the server wrote three tokens
+    with pytest.warns(ReasonerWarning, match=r"huma_prompt.json: the prompt card overrides the asked n_actions 3 -> 2"):
+        assert reasoner(server.url, model=str(model)).config.n_actions == 2
+    other = tmp_path / "served-as-qwen"
+    other.mkdir()
+    assert reasoner(server.url, ReasonerConfig(), model="qwen", card=str(model / "huma_prompt.json")).config.people_line
+    with pytest.raises(ReasonerError, match=f"prompt card {other}: no huma_prompt.json there"):
+        reasoner(server.url, model="qwen", card=str(other))
+    (model / "huma_prompt.json").write_text('{"max_actions": "two"}')
+    with pytest.raises(ReasonerError, match="huma_prompt.json: expected an object"):
+        reasoner(server.url, model=str(model))
+
+
+def test_a_missing_card_is_a_one_line_warning(server, tmp_path):
+    with pytest.warns(ReasonerWarning, match=r"^served model qwen3-vl:2b: no huma_prompt.json here \(name the served "
+                                             r"directory as the model, or give its card\); the prompt follows the "
+                                             r"caller's settings \(path_line True, people_line False, n 3\)"):
+        OpenAIReasoner(OpenAIConfig(server.url, "qwen3-vl:2b"), ReasonerConfig(n_actions=3))
+    with pytest.warns(ReasonerWarning, match="its directory has no huma_prompt.json"):
+        OpenAIReasoner(OpenAIConfig(server.url, str(tmp_path)))
+
+
+def test_an_answer_in_another_format_is_warned_about_or_refused(server):
+    served = reasoner(server.url)
+    server.message = {"role": "assistant", "content": "Sure! I would go [LEFT] [LEFT] [PAUSE]."}
+    with pytest.warns(ReasonerWarning, match=r"served model qwen3-vl:2b answered 'Sure! I would go \[LEFT\] \[LEFT\] "
+                                             r"\[PAUSE\]', not action tokens only"):
+        res = served.reason(OBS)
+    assert res.plan.complete and res.raw_text == "Sure! I would go [LEFT] [LEFT] [PAUSE]"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # warned once; the rest are counted
+        served.reason(OBS)
+    assert served.off_format_answers == 2
+    server.message = {"role": "assistant", "content": None, "reasoning_content": "[LEFT] [LEFT] [LEFT]"}
+    with pytest.raises(ReasonerError, match="content is NoneType, not text \\(its text is in reasoning_content"):
+        served.reason(OBS)
+    server.message = {"role": "assistant", "content": [{"type": "text", "text": "[LEFT]"}]}
+    with pytest.raises(ReasonerError, match="content is list, not text$"):
+        served.reason(OBS)
+
+
+def test_an_http_error_shows_the_server_s_reason(server):
+    server.behaviour = "http404"
+    with pytest.raises(ReasonerError, match="HTTP 404 Not Found: nope$"):
+        reasoner(server.url).reason(OBS)

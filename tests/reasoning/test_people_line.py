@@ -109,3 +109,22 @@ def test_a_model_is_never_asked_for_a_longer_plan_than_it_was_trained_on(tmp_pat
     assert "Actions wanted: 1." in reasoner.build_inputs(obs, {})[1].user
     write_prompt_card(model, {"max_actions": 8})
     assert TransformersReasoner(TransformersConfig(str(model)), ReasonerConfig(n_actions=4)).config.n_actions == 4
+
+
+def test_a_card_over_a_setting_the_caller_changed_is_a_one_line_warning():
+    import warnings
+
+    from huma.reasoning.card import apply_card
+    from huma.reasoning.reasoner import ReasonerConfig, ReasonerWarning
+
+    card = {"max_actions": 1, "path_line": True, "people_line": True}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the documented defaults follow the card quietly
+        config = apply_card(ReasonerConfig(), card, "model/huma_prompt.json")
+        assert (config.n_actions, config.path_line, config.people_line) == (1, True, True)
+        assert apply_card(ReasonerConfig(n_actions=1), card, "c").n_actions == 1
+        assert apply_card(ReasonerConfig(n_actions=4), {"max_actions": 8}, "c").n_actions == 4
+    with pytest.warns(ReasonerWarning, match=r"^model/huma_prompt.json: the prompt card overrides the asked "
+                                             r"path_line False -> True, n_actions 4 -> 1: the model was trained so$"):
+        config = apply_card(ReasonerConfig(n_actions=4, path_line=False), card, "model/huma_prompt.json")
+    assert (config.n_actions, config.path_line) == (1, True)

@@ -7,7 +7,9 @@
   add (it reads ``info["world"]``);
 * ``transformers`` — a local Qwen3-VL directory (``--model DIR [--adapter DIR]``);
 * ``openai`` — any OpenAI-compatible server (``--base-url URL --model NAME``), each call within
-  a wall-clock deadline (``--reasoner-deadline SECONDS``, default 30);
+  a wall-clock deadline (``--reasoner-deadline SECONDS``, default 30); its prompt follows the
+  served model's prompt card, read from ``NAME`` when it is the directory the server loaded,
+  else from ``prompt_card`` (docs/vlm.md, *Serving the reasoner*);
 * ``shipped`` — the small reasoner that ships with huma (``huma/assets/reasoner``), run through
   the transformers backend.
 """
@@ -52,22 +54,25 @@ def parse_modality(modality: str | None) -> Modality:
         ) from None
 
 
-def _teacher(config: ReasonerConfig, *, model, adapter, base_url, policy, deadline_s) -> Reasoner:
+def _teacher(config: ReasonerConfig, *, model, adapter, base_url, policy, deadline_s, prompt_card) -> Reasoner:
     from huma.reasoning.backends.teacher_backend import TeacherReasoner
 
     return TeacherReasoner(config)
 
 
-def _openai(config: ReasonerConfig, *, model, adapter, base_url, policy, deadline_s) -> Reasoner:
+def _openai(config: ReasonerConfig, *, model, adapter, base_url, policy, deadline_s, prompt_card) -> Reasoner:
     from huma.reasoning.backends.openai_backend import OpenAIConfig, OpenAIReasoner
 
     if not base_url or not model:
         raise HumaError("--reasoner openai needs --base-url URL and --model NAME")
+    if adapter is not None:
+        raise HumaError("--adapter applies to in-process reasoners; serve the model with its adapter merged "
+                        "(docs/vlm.md, Serving the reasoner)")
     deadline = {} if deadline_s is None else {"deadline_s": float(deadline_s)}
-    return OpenAIReasoner(OpenAIConfig(base_url=base_url, model=model, **deadline), config)
+    return OpenAIReasoner(OpenAIConfig(base_url=base_url, model=model, card=prompt_card, **deadline), config)
 
 
-def _transformers(config: ReasonerConfig, *, model, adapter, base_url, policy, deadline_s) -> Reasoner:
+def _transformers(config: ReasonerConfig, *, model, adapter, base_url, policy, deadline_s, prompt_card) -> Reasoner:
     from huma.reasoning.backends.transformers_backend import TransformersConfig, TransformersReasoner
 
     if not model:
@@ -75,7 +80,7 @@ def _transformers(config: ReasonerConfig, *, model, adapter, base_url, policy, d
     return TransformersReasoner(TransformersConfig(model=model, adapter=adapter), config)
 
 
-def _shipped(config: ReasonerConfig, *, model, adapter, base_url, policy, deadline_s) -> Reasoner:
+def _shipped(config: ReasonerConfig, *, model, adapter, base_url, policy, deadline_s, prompt_card) -> Reasoner:
     from huma.reasoning.backends.transformers_backend import TransformersConfig, TransformersReasoner
 
     if model is not None:
@@ -89,7 +94,8 @@ def _shipped(config: ReasonerConfig, *, model, adapter, base_url, policy, deadli
     return TransformersReasoner(TransformersConfig(model=model, adapter=adapter), config)
 
 
-# name -> factory(config, *, model, adapter, base_url, policy, deadline_s), in the order the error message lists them
+# name -> factory(config, *, model, adapter, base_url, policy, deadline_s, prompt_card), in the order the error
+# message lists them
 REASONERS: dict[str, Callable[..., Reasoner]] = {
     "teacher": _teacher,
     "transformers": _transformers,
@@ -108,19 +114,23 @@ def make_reasoner(
     modality: str | None = None,
     policy: str = "vlm",
     deadline_s: float | None = None,
+    prompt_card: str | None = None,
 ) -> Reasoner:
     """Build a reasoner by name (``shipped``: the one shipped for ``policy``); a missing model or
     server address is a one-line ``HumaError``. ``deadline_s`` bounds each call of a served
-    (``openai``) reasoner; None keeps the backend's default."""
+    (``openai``) reasoner; None keeps the backend's default. ``prompt_card`` is the served
+    model's card (a directory or its ``huma_prompt.json``) where ``model`` is not that directory."""
     if name not in REASONERS:
         raise HumaError(f"--reasoner must be one of {', '.join(REASONER_NAMES)}, got {name!r}")
     if deadline_s is not None and name != "openai":
         raise HumaError(f"--reasoner-deadline applies to --reasoner openai; {name} runs in-process and is not cut short")
+    if prompt_card is not None and name != "openai":
+        raise HumaError(f"prompt_card applies to --reasoner openai; {name} reads its model directory's own card")
     if plan_length < 1:
         raise HumaError(f"--plan-length must be >= 1, got {plan_length}")
     config = ReasonerConfig(n_actions=plan_length, fuse=FuseConfig(modality=parse_modality(modality)))
     try:
         return REASONERS[name](config, model=model, adapter=adapter, base_url=base_url, policy=policy,
-                              deadline_s=deadline_s)
+                              deadline_s=deadline_s, prompt_card=prompt_card)
     except (ReasonerError, ImportError, OSError) as exc:
         raise HumaError(f"reasoner {name}: {exc}") from None

@@ -143,6 +143,9 @@ class HybridSettings:
     """Stuck trigger: steps without getting closer to the goal (0, off or None: off)."""
     reasoner_deadline: float | None = setting(None, flag="--reasoner-deadline", vlm=True)
     """Wall-clock limit of one served (openai) call, retries included (None: the backend's 30 s)."""
+    prompt_card: str | None = setting(None, vlm=True)
+    """The served (openai) model's prompt card, a directory or its huma_prompt.json (None: ``model``'s, when it
+    is the directory the server loaded)."""
 
     def switch_config(self) -> SwitchConfig:
         return SwitchConfig(theta=float(self.theta), window=int(self.window), radius=float(self.radius),
@@ -174,7 +177,8 @@ class HybridSettings:
     def build_reasoner(self, policy: str) -> Reasoner:
         """The reasoner these settings name; ``policy`` picks the shipped one."""
         return make_reasoner(self.reasoner, self.model, self.adapter, self.base_url, int(self.plan_length),
-                             self.modality, policy=policy, deadline_s=self.reasoner_deadline)
+                             self.modality, policy=policy, deadline_s=self.reasoner_deadline,
+                             prompt_card=self.prompt_card)
 
 
 FIELDS = {f.name: f for f in fields(HybridSettings)}

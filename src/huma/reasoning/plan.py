@@ -10,6 +10,7 @@ fills a short plan from the RL policy; that fallback belongs to the hybrid, whic
 
 from __future__ import annotations
 
+import itertools
 import re
 from dataclasses import dataclass
 from enum import Enum
@@ -76,6 +77,27 @@ def parse_plan(output: object, n: int) -> Plan:
     else:
         status = PlanStatus.COMPLETE
     return Plan(actions=actions, status=status, raw=raw, requested=n)
+
+
+def plan_prefix(text: str, n: int) -> str:
+    """``text`` up to the end of the token that completes its ``n``-action plan, where in-process
+    generation stops (``transformers_backend``); all of ``text`` when it holds no complete plan.
+
+    A served model is not stopped there, so its answer is cut here to read as the in-process one.
+    """
+    text = text[:MAX_PARSE_CHARS]
+    for match in itertools.islice(_TOKEN.finditer(text), n - 1, None):
+        if parse_plan(text[: match.end()], n).complete:
+            return text[: match.end()]
+    return text
+
+
+_TOKEN_LIST = re.compile(r"\s*(?:" + _TOKEN.pattern + r"\s*)+", re.IGNORECASE)
+
+
+def is_token_list(text: str) -> bool:
+    """Whether ``text`` is action tokens and white space only: the answer of the action-only mode."""
+    return _TOKEN_LIST.fullmatch(text[:MAX_PARSE_CHARS]) is not None
 
 
 def format_plan(actions: list[Action] | tuple[Action, ...]) -> str:

@@ -40,6 +40,11 @@ class ReasonerError(HumaError, ValueError):
     """A reasoner could not be built or could not answer (missing model, server down, ...)."""
 
 
+class ReasonerWarning(UserWarning):
+    """A reasoner runs, but not as asked: no prompt card, a card over the caller's settings, an answer
+    not in the format its model was trained to write (one line each)."""
+
+
 class Mode(str, Enum):
     ACTION = "action"
     REASONING = "reasoning"

@@ -11,13 +11,13 @@ the adapter's, over the caller's ``ReasonerConfig``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from huma.reasoning import qwen
-from huma.reasoning.card import MAX_ACTIONS, PromptCardError, prompt_card
+from huma.reasoning.card import PromptCardError, apply_card, card_file, prompt_card
 from huma.reasoning.plan import parse_plan
 from huma.reasoning.prompt import Prompt, Task
 from huma.reasoning.reasoner import Completion, ImagePromptReasoner, ReasonerConfig, ReasonerError
@@ -68,8 +68,8 @@ class TransformersReasoner(ImagePromptReasoner):
             card = {**prompt_card(model_dir), **prompt_card(backend.adapter)}
         except PromptCardError as exc:
             raise ReasonerError(str(exc)) from None
-        max_actions = card.pop(MAX_ACTIONS, config.n_actions)
-        super().__init__(replace(config, **card, n_actions=min(config.n_actions, max_actions)))
+        source = card_file(backend.adapter) or card_file(model_dir) or model_dir
+        super().__init__(apply_card(config, card, str(source)))
         self.model_dir = model_dir
         self.processor = qwen.load_processor(model_dir)
         model = qwen.load_model(model_dir, self.device, backend.dtype)
