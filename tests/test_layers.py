@@ -27,7 +27,8 @@ def module_name(path: Path) -> str:
 
 
 def import_graph() -> dict[str, set[str]]:
-    modules = {module_name(p): p for p in ROOT.rglob("*.py")}
+    # assets/ is data: its .py files are the processor copied into model directories for servers
+    modules = {module_name(p): p for p in ROOT.rglob("*.py") if p.relative_to(ROOT).parts[0] != "assets"}
     graph: dict[str, set[str]] = {}
     for name, path in modules.items():
         package = name if path.name == "__init__.py" else name.rpartition(".")[0]
