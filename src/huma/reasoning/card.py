@@ -2,7 +2,7 @@
 
 A model directory (or LoRA adapter directory) may hold ``huma_prompt.json``, e.g.
 ``{"path_line": true, "people_line": false, "max_actions": 8}``. ``huma vlm train`` writes it
-from its training data, and the transformers backend follows it, so a model is never shown a
+from its training data, and both VLM backends follow it, so a model is never shown a
 prompt line it has not learnt (and always gets the lines it has), and never asked for a longer
 plan than its training answers had (``max_actions``: the hybrid's n is capped to it, so a model
 trained on one-action answers is asked for one action and asked again at the next step). A
@@ -85,15 +85,15 @@ def write_prompt_card(directory: str | Path, card: dict[str, bool | int]) -> Non
     Path(directory, PROMPT_CARD).write_text(json.dumps(card, sort_keys=True) + "\n")
 
 
-_CARD_FIELDS = {"path_line": "path_line", "people_line": "people_line", MAX_ACTIONS: "n_actions"}
-_DEFAULTS = {f.name: f.default for f in fields(ReasonerConfig) if f.name in _CARD_FIELDS.values()}
+# the ReasonerConfig fields a card sets, with their defaults (a default is not "asked for")
+_DEFAULTS = {f.name: f.default for f in fields(ReasonerConfig) if f.name in (*LINE_MARKERS, "n_actions")}
 
 
 def apply_card(config: ReasonerConfig, card: Mapping[str, bool | int], source: str,
                stacklevel: int = 3) -> ReasonerConfig:
     """``config`` with the card's lines, and its plan length capped to the card's ``max_actions``.
 
-    A setting the caller changed from its default (``--plan-length 4``, ``people_line=False``)
+    A setting the caller changed from its default (``--plan-length 4``, ``path_line=False``)
     that the card overrides gets a one-line ``ReasonerWarning`` naming ``source``; the
     documented defaults (n = 8 capped, the default lines replaced) pass quietly. ``stacklevel``
     points the warning at the backend's caller.
