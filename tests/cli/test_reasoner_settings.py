@@ -36,6 +36,18 @@ def test_reasoner_deadline_reaches_the_served_reasoner_from_eval_bench_and_ros_r
                                     "--reasoner-deadline", "2")).build()
 
 
+def test_prompt_card_flag_reaches_the_served_reasoner(tmp_path):
+    (tmp_path / "huma_prompt.json").write_text('{"path_line": true, "people_line": false, "max_actions": 1}')
+    served = ("--reasoner", "openai", "--base-url", URL, "--model", "m")
+    spec = policy_spec_from_args(parse("eval", "--out", "unused", "--policy", "vlm", *served, "--prompt-card", str(tmp_path)))
+    assert spec.kwargs["prompt_card"] == str(tmp_path)
+    reasoner = spec.build().reasoner
+    assert reasoner.backend.card == str(tmp_path) and reasoner.config.n_actions == 1  # the card caps the plan
+    with pytest.raises(HumaError, match="prompt_card applies to --reasoner openai"):
+        policy_spec_from_args(parse("eval", "--out", "unused", "--policy", "vlm", "--reasoner", "teacher",
+                                    "--prompt-card", str(tmp_path))).build()
+
+
 def test_bench_writes_no_url_credentials():
     argv = ["bench", "--reasoner", "openai", "--base-url", "https://ann:pw@example.org/v1", "--model", "m"]
     assert command_line(argv) == "huma bench --reasoner openai --base-url https://***@example.org/v1 --model m"

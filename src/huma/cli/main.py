@@ -102,6 +102,9 @@ def add_policy_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reasoner-deadline", type=float, default=None, metavar="SECONDS",
                    help="openai reasoner: wall-clock limit of one call, retries included (default: 30 s); "
                         "a miss is a fallback")
+    p.add_argument("--prompt-card", default=None, metavar="DIR",
+                   help="openai reasoner: the served model's prompt card (a directory or its huma_prompt.json; "
+                        "default: --model's, when it is the directory the server loaded)")
     p.add_argument("--timing", default=None, help=hybrid(f"huma: {' | '.join(m.value for m in TimingMode)}", "timing"))
     p.add_argument("--latency", default=None,
                    help="huma: measured | served | fixed:SECONDS | lognormal:MEDIAN:SIGMA | default (per reasoner)")

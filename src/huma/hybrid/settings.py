@@ -143,7 +143,7 @@ class HybridSettings:
     """Stuck trigger: steps without getting closer to the goal (0, off or None: off)."""
     reasoner_deadline: float | None = setting(None, flag="--reasoner-deadline", vlm=True)
     """Wall-clock limit of one served (openai) call, retries included (None: the backend's 30 s)."""
-    prompt_card: str | None = setting(None, vlm=True)
+    prompt_card: str | None = setting(None, flag="--prompt-card", vlm=True)
     """The served (openai) model's prompt card, a directory or its huma_prompt.json (None: ``model``'s, when it
     is the directory the server loaded)."""
 
