@@ -39,7 +39,7 @@ def test_each_same_named_flag_reaches_its_setting():
     keys = hybrid_flag_keys()
     assert keys == ("checkpoint", "reasoner", "model", "adapter", "base_url", "timing", "latency", "lead",
                     "think_clearance", "theta", "window", "plan_length", "modality", "stuck_turns", "stuck_steps",
-                    "reasoner_deadline")
+                    "reasoner_deadline", "prompt_card")
     numeric = ("lead", "think_clearance", "theta", "window", "plan_length", "reasoner_deadline")
     args = ["--policy", "huma", "--sample"]
     for key in keys:
