@@ -128,6 +128,18 @@ def test_the_guard_steps_away_from_a_person_walking_into_the_robot():
     assert guarded_action(Action.FORWARD, aside, STEP, DT, 0.65, True) == Action.FORWARD
 
 
+def test_a_running_plan_that_would_pause_into_an_approaching_walker_is_dropped():
+    thinking = AsyncThinking(ScriptedReasoner(), ThinkingConfig(), LatencyModel(fixed_s=2.425), 1.0)
+    walker = np.array([[1.35, 0.0, -0.5, 0.0]])  # robot-blind, 1.35 m ahead, coming at 0.5 m/s
+    pauses = (Action.PAUSE,) * 7
+    assert thinking.plan_runs_into(pauses, walker)  # within 0.65 m in under 2 s: stale advice
+    assert not thinking.plan_runs_into(pauses[:2], walker)  # two pauses end 1.10 m apart
+    assert not thinking.plan_runs_into(pauses, np.array([[1.35, 2.0, -0.5, 0.0]]))  # passes beside
+    assert thinking.rollout_drops == 1
+    off = AsyncThinking(ScriptedReasoner(), ThinkingConfig(rollout_check=False), LatencyModel(fixed_s=2.425), 1.0)
+    assert not off.plan_runs_into(pauses, walker)
+
+
 def test_answers_for_old_requests_duplicates_and_old_episodes_are_counted_and_ignored():
     thinking = AsyncThinking(ScriptedReasoner(), ThinkingConfig(), LatencyModel(fixed_s=0.5), 1.0)
     thinking.ask(scene_obs(), scene_info((3.0, 0.0), (0.0, 0.0)), 0, (), True, False, time.monotonic())

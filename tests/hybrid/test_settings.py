@@ -7,7 +7,7 @@ from huma.reasoning.reasoner import ReasonerConfig
 
 def test_key_lists_come_from_the_settings_fields():
     assert HUMA_KEYS == ("checkpoint", "reasoner", "model", "adapter", "base_url", "timing", "latency", "lead",
-                         "anticipate", "arrival_check", "think_clearance", "clock", "theta",
+                         "anticipate", "arrival_check", "rollout_check", "think_clearance", "clock", "theta",
                          "window", "plan_length", "modality", "deterministic", "fast_policy", "trigger",
                          "trigger_radius", "radius", "comparison", "recover_steps", "unsafe_clearance", "timeout",
                          "stuck_turns", "stuck_steps", "reasoner_deadline", "prompt_card")

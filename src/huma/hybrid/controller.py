@@ -229,6 +229,8 @@ class HumaPolicy(PolicyBase):
             for answer in t.collect(self.steps):  # an answer with no latency lands at once
                 self._arrived(answer, people)
         guard = dict(obs=obs, max_depth=self.queue.max_depth, unsafe_clearance=self.queue.config.unsafe_clearance)
+        if self.queue and t.plan_runs_into(tuple(self.queue.actions), people):
+            self.queue.clear()  # stale advice that drives into someone: the fast policy and the guard take over
         planned = self.queue.next_action(obs, needed)
         if planned is not None:
             return self._emit(t.guard(planned, people, **guard), self.plan_source)

@@ -106,6 +106,8 @@ class HybridSettings:
     """async: the request describes the expected arrival step (False: the request-time observation)."""
     arrival_check: bool = setting(ThinkingConfig.arrival_check)
     """async: check a plan against the current observation when it arrives."""
+    rollout_check: bool = setting(ThinkingConfig.rollout_check)
+    """async: at every step, drop a running plan that would drive into a predicted person."""
     think_clearance: float = setting(ThinkingConfig.think_clearance, flag="--think-clearance")
     """async: while thinking, a FORWARD this close (m) to a predicted person runs as PAUSE (0: off)."""
     clock: str = setting("steps")
@@ -168,6 +170,7 @@ class HybridSettings:
             latency=self.latency_model(),
             thinking=ThinkingConfig(lead_s=float(self.lead), anticipate=_flag("anticipate", self.anticipate),
                                     arrival_check=_flag("arrival_check", self.arrival_check),
+                                    rollout_check=_flag("rollout_check", self.rollout_check),
                                     think_clearance=float(self.think_clearance)),
             timeout_s=self.timeout,
             stuck_turns=_count_or_off("--stuck-turns", self.stuck_turns),

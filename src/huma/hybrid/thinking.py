@@ -2,7 +2,7 @@
 
 On a robot the world moves while the reasoner thinks for L seconds. The paper's ``realistic``
 mode runs a plan made from the request-time observation ceil(L / dt) steps late, when the
-encounter has moved on. ``async`` changes four things:
+encounter has moved on. ``async`` changes six things:
 
 1. **Ask early.** Besides the paper's PSC_W switch, a forecast (``huma.hybrid.forecast``) asks
    when a tracked person, at constant velocity, will come within the switch radius r of the
@@ -25,6 +25,11 @@ encounter has moved on. ``async`` changes four things:
    robot within ``contact_m`` of a constant-velocity person within two steps, while another
    first move keeps farther away, is replaced by that move (``guarded_action``). A plan made
    seconds ago cannot know where a person steps now; the guard can.
+6. **A rollout check** on a running plan (``rollout_check``): at every step the rest of the plan
+   is driven open-loop against constant-velocity people, and the plan is dropped when it would
+   come within ``contact_m`` of one (``plan_runs_into``); the fast policy and the guard take over.
+   A stale plan of pauses passes the arrival check (standing still is safe for a step or two)
+   and then waits for a robot-blind walker to arrive.
 
 Faults: an answer for another episode, for a request no longer awaited, or a second answer to
 one request is counted (``answers_ignored``) and ignored; a request unanswered after
@@ -63,6 +68,9 @@ class ThinkingConfig:
     """The request describes the expected arrival step (False: the request-time observation)."""
     arrival_check: bool = True
     """Check a plan against the current observation when it arrives (False: run it as it is)."""
+    rollout_check: bool = True
+    """At every step, drop the rest of a running plan when driving it open-loop would come within
+    ``contact_m`` of a constant-velocity person (False: only its next action is guarded)."""
     think_clearance: float = 0.8
     """While thinking, a FORWARD that comes within this distance (m) of a predicted person runs as PAUSE (0: off)."""
     relevance_m: float = 2.0
@@ -211,6 +219,7 @@ class AsyncThinking:
         self.early_calls = 0
         self.think_holds = 0
         self.guard_overrides = 0
+        self.rollout_drops = 0
         self.expired = 0
         self.degraded = False
         self.last_outcome: str | None = None
@@ -302,6 +311,17 @@ class AsyncThinking:
         self.last_outcome = outcome.value
         return kept
 
+    def plan_runs_into(self, actions: tuple[Action, ...], people: np.ndarray) -> bool:
+        """Whether the rest of a running plan, driven open-loop, would come within ``contact_m`` of a
+        constant-velocity person (``rollout_check``); counted."""
+        if not self.config.rollout_check or self.config.contact_m <= 0 or not actions or len(people) == 0:
+            return False
+        track = robot_track(actions, self.motion, len(actions), self.step_config)
+        ahead = closest_approach(people, track, self.dt, self.config.contact_m)
+        runs_into = ahead.intrusion_step is not None and ahead.intrusion_step > 0
+        self.rollout_drops += int(runs_into)
+        return runs_into
+
     def guard(self, action: Action, people: np.ndarray, obs: dict, max_depth: float,
               unsafe_clearance: float) -> Action:
         """The contact guard on every executed action (``guarded_action``), counted."""
@@ -338,6 +358,7 @@ class AsyncThinking:
             "vlm_expired": self.expired,
             "think_holds": self.think_holds,
             "guard_overrides": self.guard_overrides,
+            "plan_rollout_drops": self.rollout_drops,
         }
 
     def status(self, step: int) -> dict:
