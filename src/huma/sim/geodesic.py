@@ -51,7 +51,7 @@ def distance_field(
     to the anchor at most ``reach`` long. Every shortest path from the goal to such a cell stays
     among such cells (for ``y`` on it, ``geodesic(goal, y) + |y - anchor|`` is at most ``x``'s), so
     the march runs inside the ellipse ``|x - goal| + |x - anchor| <= reach`` (plus
-    ``ANCHOR_SLACK_CELLS``) only: on a 2000 x 2000-cell building the march took 21 ms instead of
+    ``ANCHOR_SLACK_CELLS``) only: on a 2000 x 2000-cell building the march took 21-23 ms instead of
     the disc's 47 (docs/benchmark.md, "Building scale").
 
     The result holds the window only (``GeodesicField``): a new field on a building-scale map
